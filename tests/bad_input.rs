@@ -22,6 +22,7 @@ use flippy::io::checkpoint::{membrane_to_egg, Checkpoint};
 use flippy::io::egg::egg_to_json;
 use flippy::mc::{McParams, Updater};
 use flippy::mesh::{icosphere, icosphere_radius_for_bond};
+use flippy::script::{RunOptions, ScriptHost};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -637,6 +638,93 @@ fn every_bad_input_fails_cleanly_with_its_message() {
         "{} of {} cases misbehaved:\n\n{}",
         failures.len(),
         cases.len(),
+        failures.join("\n\n")
+    );
+}
+
+/// Replay a script case through the library's script engine in this process,
+/// with the run options its command line asks for; `None` for a case that is
+/// about the command line itself.
+fn run_case_in_process(c: &Case) -> Option<Result<(), String>> {
+    let script = c.script.as_ref()?;
+    if c.code != SCRIPT_ERROR || c.args.first().map(String::as_str) != Some("run") {
+        return None;
+    }
+    let dir = case_dir(&format!("{}-in-process", c.name));
+    let (input, out) = (dir.join("in"), dir.join("out"));
+    let subst = |s: &str| s.replace("{in}", input.to_str().unwrap());
+    for (name, bytes) in &c.inputs {
+        std::fs::write(input.join(name), bytes).unwrap();
+    }
+    std::fs::create_dir_all(&out).unwrap();
+    let mut opts = RunOptions {
+        out_dir: out.clone(),
+        quiet: true,
+        ..RunOptions::default()
+    };
+    let mut args = c.args.iter().skip(2);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--quiet" => {}
+            "--out" => {
+                args.next();
+            }
+            "--resume" => opts.resume = Some(subst(args.next().unwrap()).into()),
+            "--checkpoint-every" => opts.checkpoint_every = args.next().unwrap().parse().unwrap(),
+            other => panic!("{}: cannot replay flag {other} in process", c.name),
+        }
+    }
+    let host = ScriptHost::new(opts);
+    let result = host.run_source("case.rhai", &subst(script), &mut rhai::Scope::new());
+    let mut problems = Vec::new();
+    let msg = match result {
+        Ok(()) => {
+            problems.push("the script ran without an error".to_string());
+            String::new()
+        }
+        Err(m) => m,
+    };
+    for f in &c.expect {
+        if !msg.contains(f) {
+            problems.push(format!("error lacks `{f}`"));
+        }
+    }
+    let extra: Vec<String> = files_below(&out)
+        .into_iter()
+        .filter(|f| !c.leaves.contains(&f.as_str()))
+        .collect();
+    if !extra.is_empty() {
+        problems.push(format!("left files in the output directory: {extra:?}"));
+    }
+    Some(if problems.is_empty() {
+        let _ = std::fs::remove_dir_all(&dir);
+        Ok(())
+    } else {
+        Err(format!(
+            "{}: {}\n--- error ---\n{msg}",
+            c.name,
+            problems.join("; ")
+        ))
+    })
+}
+
+/// The library's script engine, called directly (as an embedding program or
+/// the REPL would), refuses every script case with the same message as the
+/// binary and leaves the same output behind.
+#[test]
+fn every_script_case_fails_the_same_way_in_process() {
+    let cases = catalogue();
+    let results: Vec<Result<(), String>> = cases.iter().filter_map(run_case_in_process).collect();
+    assert!(
+        results.len() >= 60,
+        "only {} cases were replayed in process",
+        results.len()
+    );
+    let failures: Vec<String> = results.into_iter().filter_map(Result::err).collect();
+    assert!(
+        failures.is_empty(),
+        "{} cases misbehaved in process:\n\n{}",
+        failures.len(),
         failures.join("\n\n")
     );
 }

@@ -2,7 +2,7 @@
 //! CSV traces, and pictures (shaded render, cross-section, trace plot).
 //! Relative output paths are written under the run's output directory.
 
-use super::convert::{err, lift, number, Params, SResult};
+use super::convert::{err, lift, number, type_name, Params, SResult};
 use super::handles::{McHandle, MeshHandle};
 use super::Ctx;
 use crate::geometry::Membrane;
@@ -309,8 +309,11 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             let values = match p.get("values") {
                 None => None,
                 Some(v) => {
-                    let arr = v.clone().into_array().or_else(|t| {
-                        err(format!("render_png: `values` must be an array of numbers, got {t}"))
+                    let arr = v.clone().into_array().or_else(|_| {
+                        err(format!(
+                            "render_png: `values` must be an array of numbers, got {}",
+                            type_name(v)
+                        ))
                     })?;
                     if arr.len() != n {
                         return err(format!(
@@ -339,7 +342,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
                     None => {
                         return err(format!(
                             "render_png: `particles` must be an updater (its particles are drawn), got {}",
-                            v.type_name()
+                            type_name(v)
                         ))
                     }
                 },
@@ -421,15 +424,24 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         "save_csv",
         move |path: &str, header: rhai::Array, rows: rhai::Array| -> SResult<()> {
             let names: Vec<String> = header
-                .into_iter()
-                .map(|h| h.into_string())
-                .collect::<Result<_, _>>()
-                .or_else(|t| err(format!("save_csv: column names must be strings, got {t}")))?;
+                .iter()
+                .map(|h| {
+                    h.clone().into_string().or_else(|_| {
+                        err(format!(
+                            "save_csv: column names must be strings, got {}",
+                            type_name(h)
+                        ))
+                    })
+                })
+                .collect::<SResult<_>>()?;
             let mut t = lift(CsvTrace::new(&names).map_err(|e| format!("save_csv: {e}")))?;
             for (k, row) in rows.into_iter().enumerate() {
-                let row = row
-                    .into_array()
-                    .or_else(|t| err(format!("save_csv: row {k} must be an array, got {t}")))?;
+                let row = row.clone().into_array().or_else(|_| {
+                    err(format!(
+                        "save_csv: row {k} must be an array, got {}",
+                        type_name(&row)
+                    ))
+                })?;
                 let vals = row
                     .iter()
                     .map(|v| super::convert::number(v, &format!("save_csv: row {k}")))

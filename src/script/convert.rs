@@ -1,6 +1,7 @@
 //! Reading script values: object-map parameters with checked keys, numbers
 //! that must be finite (and positive where a negative value is impossible).
 
+use super::handles::{EnergySpec, McHandle, MeshHandle, MeshView, NodeView};
 use rhai::{Dynamic, EvalAltResult, Map};
 
 /// Script-facing result type.
@@ -12,6 +13,24 @@ pub fn err<T>(msg: impl Into<String>) -> SResult<T> {
         Dynamic::from(msg.into()),
         rhai::Position::NONE,
     )))
+}
+
+/// The name a script knows a value's type by: flippy's handles by their
+/// registered names (`Mesh`, `Updater`, ...), not their Rust paths.
+pub fn type_name(v: &Dynamic) -> &'static str {
+    if v.is::<MeshHandle>() {
+        "Mesh"
+    } else if v.is::<McHandle>() {
+        "Updater"
+    } else if v.is::<EnergySpec>() {
+        "Energy"
+    } else if v.is::<NodeView>() {
+        "Node"
+    } else if v.is::<MeshView>() {
+        "MeshView"
+    } else {
+        v.type_name()
+    }
 }
 
 /// Turn an engine error string into a script error.
@@ -110,9 +129,10 @@ impl<'a> Params<'a> {
             Some(v) => match v.as_int() {
                 Ok(i) if i >= 0 => Ok(Some(i as u64)),
                 Ok(i) => err(format!("{}: `{key}` must be ≥ 0, got {i}", self.func)),
-                Err(t) => err(format!(
-                    "{}: `{key}` must be an integer, got {t}",
-                    self.func
+                Err(_) => err(format!(
+                    "{}: `{key}` must be an integer, got {}",
+                    self.func,
+                    type_name(v)
                 )),
             },
         }
@@ -122,10 +142,11 @@ impl<'a> Params<'a> {
     pub fn bool_or(&self, key: &str, default: bool) -> SResult<bool> {
         match self.map.get(key) {
             None => Ok(default),
-            Some(v) => v.as_bool().or_else(|t| {
+            Some(v) => v.as_bool().or_else(|_| {
                 err(format!(
-                    "{}: `{key}` must be true or false, got {t}",
-                    self.func
+                    "{}: `{key}` must be true or false, got {}",
+                    self.func,
+                    type_name(v)
                 ))
             }),
         }
@@ -137,7 +158,11 @@ impl<'a> Params<'a> {
             None => Ok(None),
             Some(v) => match v.clone().into_string() {
                 Ok(s) => Ok(Some(s)),
-                Err(t) => err(format!("{}: `{key}` must be a string, got {t}", self.func)),
+                Err(_) => err(format!(
+                    "{}: `{key}` must be a string, got {}",
+                    self.func,
+                    type_name(v)
+                )),
             },
         }
     }
@@ -155,7 +180,7 @@ pub fn number(v: &Dynamic, what: &str) -> SResult<f64> {
     } else if let Ok(i) = v.as_int() {
         i as f64
     } else {
-        return err(format!("{what} must be a number, got {}", v.type_name()));
+        return err(format!("{what} must be a number, got {}", type_name(v)));
     };
     if !x.is_finite() {
         return err(format!("{what} must be a finite number, got {x}"));
@@ -167,10 +192,15 @@ pub fn number(v: &Dynamic, what: &str) -> SResult<f64> {
 pub fn node_list(v: &Dynamic, what: &str, n_nodes: usize) -> SResult<Vec<u32>> {
     let arr = match v.clone().into_array() {
         Ok(a) => a,
-        Err(t) => return err(format!("{what} must be an array of node ids, got {t}")),
+        Err(_) => {
+            return err(format!(
+                "{what} must be an array of node ids, got {}",
+                type_name(v)
+            ))
+        }
     };
     let mut out = Vec::with_capacity(arr.len());
-    for x in arr {
+    for x in &arr {
         match x.as_int() {
             Ok(i) if i >= 0 && (i as usize) < n_nodes => out.push(i as u32),
             Ok(i) => {
@@ -178,7 +208,12 @@ pub fn node_list(v: &Dynamic, what: &str, n_nodes: usize) -> SResult<Vec<u32>> {
                     "{what}: node {i} does not exist (the mesh has {n_nodes} nodes)"
                 ))
             }
-            Err(t) => return err(format!("{what} must contain integers, got {t}")),
+            Err(_) => {
+                return err(format!(
+                    "{what} must contain integers, got {}",
+                    type_name(x)
+                ))
+            }
         }
     }
     out.sort_unstable();

@@ -1823,7 +1823,7 @@ impl Compiler {
                         Some(m) => Ok(V::Map(m.clone(), name.to_string())),
                         None => fail(
                             *pos,
-                            format!("the params argument `{name}` is {}, not an object map", self.params.type_name()),
+                            format!("the params argument `{name}` is {}, not an object map", super::convert::type_name(&self.params)),
                         ),
                     },
                     Some(Binding::Local { ty: Ty::Float, slot, .. }) => Ok(V::F(FE::Local(slot))),
@@ -1901,7 +1901,7 @@ impl Compiler {
             } else if d.is_unit() {
                 "()"
             } else {
-                d.type_name()
+                super::convert::type_name(&d)
             };
             fail(pos, format!("{what} is {kind}; the native evaluator supports only numbers and bools (arrays, strings and maps are not supported)"))
         }

@@ -40,7 +40,7 @@ impl UserEnergy for InterpretedEnergy<'_, '_> {
             return Err(format!(
                 "energy function `{}` must return a number, returned {}",
                 self.spec.fnptr.fn_name(),
-                r.type_name()
+                super::convert::type_name(&r)
             ));
         };
         Ok(x)
