@@ -668,8 +668,8 @@ fn run_records_every_interval_and_traces_round_trip() {
             ma: trace_column(mc, \"move_acceptance\"), fa: trace_column(mc, \"flip_acceptance\"),\n\
             trace: mc.trace, out: out_dir() }",
     );
-    // The closure cannot change `calls` (Rhai closures capture by value),
-    // so only the trace tells how often it ran.
+    // The callback runs after the first row and after every recorded one.
+    assert_eq!(ints(&m["calls"]), vec![0, 2, 4, 6]);
     assert_eq!(floats(&m["sweep"]), vec![0.0, 2.0, 4.0, 6.0]);
     let trace = m["trace"].clone().into_array().unwrap();
     let csv = CsvTrace::parse(&String::from_utf8(h.file("trace.csv")).unwrap()).unwrap();
