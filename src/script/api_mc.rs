@@ -267,7 +267,7 @@ fn with_mc<R>(
         Ok(m) => m,
         Err(_) => return err("the mesh is in use (an energy function cannot run the updater)"),
     };
-    let r = match (&st.user, st.lowered) {
+    let r = super::in_updater(|| match (&st.user, st.lowered) {
         (Some(spec), false) => {
             let spec: UserSpec = spec.clone();
             let mut ie = InterpretedEnergy::new(ctx, &spec);
@@ -275,7 +275,7 @@ fn with_mc<R>(
             f(&mut st.updater, &mut m, &mut u)
         }
         _ => st.updater.with_own_user(|upd, u| f(upd, &mut m, u)),
-    };
+    });
     lift(r)
 }
 

@@ -36,6 +36,26 @@ pub fn take_interrupt() -> bool {
     INTERRUPTED.swap(false, Ordering::SeqCst)
 }
 
+thread_local! {
+    /// Set while an updater runs a sweep or move (which may call an
+    /// interpreted energy function): the progress hook then leaves a pending
+    /// interrupt to the check after the sweep, so a run stops on a sweep
+    /// boundary and its checkpoint resumes bit for bit.
+    static IN_UPDATER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Run `f` with the progress hook's interrupt check deferred (see `IN_UPDATER`).
+pub(crate) fn in_updater<R>(f: impl FnOnce() -> R) -> R {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            IN_UPDATER.with(|c| c.set(self.0));
+        }
+    }
+    let _restore = Restore(IN_UPDATER.with(|c| c.replace(true)));
+    f()
+}
+
 /// Settings of one script run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -150,7 +170,7 @@ impl ScriptHost {
             engine.set_max_operations(ctx.opts.max_operations);
         }
         engine.on_progress(|_| {
-            if take_interrupt() {
+            if !IN_UPDATER.with(|c| c.get()) && take_interrupt() {
                 Some("interrupted (Ctrl-C)".into())
             } else {
                 None
@@ -218,9 +238,25 @@ pub fn describe_eval_error(name: &str, source: &str, e: &EvalAltResult) -> Strin
     format_error(name, source, pos, &msg)
 }
 
+/// The reason a script was stopped by the progress hook (an interrupt), which
+/// Rhai itself only reports as "Script terminated".
+pub fn termination_reason(e: &EvalAltResult) -> Option<String> {
+    match e {
+        EvalAltResult::ErrorTerminated(token, _) => Some(
+            token
+                .clone()
+                .into_string()
+                .unwrap_or_else(|_| "script terminated".to_string()),
+        ),
+        EvalAltResult::ErrorInFunctionCall(_, _, inner, _) => termination_reason(inner),
+        _ => None,
+    }
+}
+
 fn plain_message(e: &EvalAltResult) -> String {
     match e {
         EvalAltResult::ErrorRuntime(d, _) => d.to_string(),
+        EvalAltResult::ErrorTerminated(..) => termination_reason(e).unwrap_or_default(),
         EvalAltResult::ErrorInFunctionCall(_, _, inner, _) => plain_message(inner),
         other => {
             let s = other.to_string();
