@@ -123,3 +123,73 @@ fn floppy_vesicle_l_max_1_7() {
     let r = assert_passes(Case::FloppySqrt3);
     assert_eq!(r.intersections, 0);
 }
+
+/// The chart's tables: every (case, scheme) report in the CSV with the same
+/// columns as its header, and the markdown verdict grid with a dash for the
+/// cases that were not run; case names round-trip through `case_by_name`.
+#[test]
+fn reports_tabulate_every_case_and_scheme() {
+    use flippy::analysis::stability::{
+        case_by_name, csv, markdown, run_all, verdict, CASES, SCHEMES,
+    };
+    for &c in CASES {
+        assert_eq!(case_by_name(c.name()).unwrap().name(), c.name());
+    }
+    let e = case_by_name("wobbly").unwrap_err();
+    assert!(
+        e.starts_with("unknown stability case \"wobbly\"; valid: "),
+        "{e}"
+    );
+    assert!(CASES.iter().all(|c| e.contains(c.name())), "{e}");
+
+    let mut seen = Vec::new();
+    let reports = run_all(&[Case::ObtuseJitter], Size::Quick, 1, |r| {
+        seen.push(format!("{}/{}", r.case, r.scheme))
+    })
+    .unwrap();
+    let names: Vec<String> = SCHEMES
+        .iter()
+        .map(|s| format!("obtuse_jitter/{}", s.name()))
+        .collect();
+    assert_eq!(seen, names, "progress is called once per report, in order");
+    assert_eq!(reports.len(), SCHEMES.len());
+
+    let table = csv(&reports);
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 1 + reports.len());
+    let header: Vec<&str> = lines[0].split(',').collect();
+    assert_eq!((header[0], header[header.len() - 1]), ("case", "passed"));
+    for (line, r) in lines[1..].iter().zip(&reports) {
+        let cells: Vec<&str> = line.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "{line}");
+        assert_eq!((cells[0], cells[1]), (r.case.as_str(), r.scheme.as_str()));
+        assert_eq!(cells[2], r.nodes.to_string());
+        assert_eq!(cells[cells.len() - 1], r.passed().to_string());
+    }
+
+    let md = markdown(&reports);
+    for &c in CASES {
+        let row = md
+            .lines()
+            .find(|l| l.starts_with(&format!("| {} | {} |", c.name(), c.description())))
+            .unwrap_or_else(|| panic!("no row for {}", c.name()));
+        let cells: Vec<&str> = row.trim_matches('|').split(" | ").map(str::trim).collect();
+        assert_eq!(cells.len(), 2 + SCHEMES.len(), "{row}");
+        for (k, cell) in cells[2..].iter().enumerate() {
+            if c == Case::ObtuseJitter {
+                assert_eq!(*cell, verdict(&reports[k]).trim(), "{row}");
+            } else {
+                assert_eq!(*cell, "—", "{row}");
+            }
+        }
+    }
+    let detail_rows = md
+        .lines()
+        .filter(|l| l.starts_with("| obtuse_jitter | "))
+        .count();
+    assert_eq!(
+        detail_rows,
+        1 + reports.len(),
+        "one grid row and one figure row per scheme"
+    );
+}
