@@ -871,3 +871,25 @@ fn pictures_and_tables_are_written() {
     assert_eq!(t.columns(), ["l", "value"]);
     assert_eq!(t.rows(), [vec![2.0, 0.5], vec![3.0, 1e-20]]);
 }
+
+/// An interpreted energy function (`mesh.node(j)` keeps it from being
+/// lowered) sees, through its `mesh` argument, the same global quantities as
+/// the script's own mesh.
+#[test]
+fn energy_functions_see_the_mesh_through_their_view() {
+    let h = Host::new("view");
+    let m = h.map(
+        "fn globals(mesh) {\n\
+           mesh.area + 2.0 * mesh.volume + 3.0 * mesh.unit_bending_energy + 0.5 * mesh.helfrich_sum\n\
+             + 7.0 * mesh.reduced_volume + mesh.nodes + 10 * mesh.edges + 100 * mesh.triangles + mesh.node(5).area\n\
+         }\n\
+         let m = icosphere(1, icosphere_radius(1, 1.1));\n\
+         m.set_c0_all(0.3);\n\
+         let mc = metropolis(m, custom_energy(|n, mesh, p| globals(mesh), #{}), #{ l_min: 1.0, l_max: 1.6 });\n\
+         #{ lowered: mc.lowered, through_view: mc.energy, direct: globals(m) }",
+    );
+    assert!(!m["lowered"].as_bool().unwrap());
+    assert_eq!(f(&m, "through_view"), f(&m, "direct"));
+    // 42 nodes, 120 edges, 80 triangles dominate: the terms were all there.
+    assert!(f(&m, "direct") > 42.0 + 1200.0 + 8000.0);
+}
