@@ -5,6 +5,7 @@
 pub mod axisymmetric;
 pub mod intersect;
 pub mod planar_run;
+pub mod quenched;
 pub mod shape;
 pub mod spectrum;
 pub mod spheroid;

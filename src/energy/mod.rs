@@ -9,6 +9,7 @@ pub mod adhesion;
 mod bending;
 mod elastic;
 mod external;
+mod line;
 
 pub use adhesion::{Contact, Particle, ParticleAxes};
 pub use bending::{
@@ -17,6 +18,7 @@ pub use bending::{
 };
 pub use elastic::{Elastic, Spring};
 pub use external::External;
+pub use line::LineTension;
 
 use crate::geometry::{FlipPreview, Membrane, MovePreview, Totals};
 use crate::mesh::{FlipTopology, Mesh, Vec3};
@@ -88,6 +90,9 @@ pub struct Energy {
     /// that particle moves change, so checkpoints carry them here.
     #[serde(default)]
     pub particles: Vec<Particle>,
+    /// Line tension of a membrane domain's boundary.
+    #[serde(default)]
+    pub line: Option<LineTension>,
 }
 
 impl Energy {
@@ -121,6 +126,11 @@ impl Energy {
             &mut self.elastic,
             other.elastic,
             "elastic region (tag all its nodes in one call)",
+        )?;
+        merge(
+            &mut self.line,
+            other.line,
+            "line tension (tag the whole domain in one call)",
         )?;
         self.external.extend(other.external);
         self.particles.extend(other.particles);
@@ -242,7 +252,7 @@ impl Energy {
     /// external potentials (springs, particle cores and adhesion).
     #[inline]
     pub fn has_local_terms(&self) -> bool {
-        self.elastic.is_some() || !self.particles.is_empty()
+        self.elastic.is_some() || !self.particles.is_empty() || self.line.is_some()
     }
 
     /// Position-only change when node `i` moves from `old` to `p`: the
@@ -254,10 +264,28 @@ impl Energy {
                 return f64::INFINITY;
             }
         }
-        match &self.elastic {
+        let springs = match &self.elastic {
             Some(e) => e.move_delta(mesh, i, old, p),
             None => 0.0,
+        };
+        match &self.line {
+            Some(l) => springs + l.move_delta(mesh, i, p),
+            None => springs,
         }
+    }
+
+    /// Position-only change of a flip of `t` (the line tension's; 0 without one).
+    #[inline]
+    pub fn flip_position_delta(&self, mesh: &Mesh, t: &FlipTopology) -> f64 {
+        match &self.line {
+            Some(l) => l.flip_delta(mesh, t),
+            None => 0.0,
+        }
+    }
+
+    /// Line energy τ L of the domain boundary (0 without a line tension).
+    pub fn line_energy(&self, m: &Membrane) -> f64 {
+        self.line.as_ref().map_or(0.0, |l| l.energy(m.mesh()))
     }
 
     /// Adhesion change of a previewed move (0 without particles).
@@ -320,6 +348,9 @@ impl Energy {
         if let Some(e) = &self.elastic {
             e.check_mesh(m.mesh())?;
         }
+        if let Some(l) = &self.line {
+            l.check_mesh(m.mesh())?;
+        }
         let mesh = m.mesh();
         for (k, q) in self.particles.iter().enumerate() {
             let c = Vec3::from(q.center);
@@ -363,7 +394,7 @@ impl Energy {
             }
         }
         if self.has_local_terms() {
-            e += self.spring_energy(m) + self.adhesion_energy(m);
+            e += self.spring_energy(m) + self.adhesion_energy(m) + self.line_energy(m);
         }
         e
     }
@@ -442,6 +473,9 @@ impl Energy {
         }
         if let Some(e) = &self.elastic {
             e.validate()?;
+        }
+        if let Some(l) = &self.line {
+            l.validate()?;
         }
         for q in &self.particles {
             q.validate()?;

@@ -380,7 +380,7 @@ impl Updater {
             de_ext = u_new - self.energy.node_potential(i, &old);
         }
         if self.energy.has_local_terms() {
-            // Springs and particle cores (position-only terms).
+            // Springs, line tension and particle cores (position-only terms).
             let d = self.energy.position_delta(m.mesh(), i, &old, &p);
             if d == f64::INFINITY {
                 return Ok(Outcome::Wall);
@@ -641,9 +641,14 @@ impl Updater {
         } else {
             1.0
         };
+        // Position-only terms of the flip (line tension), the same in every path.
+        let de_local = self.energy.flip_position_delta(m.mesh(), &t);
         if self.light(u) {
             let d = m.light_flip_delta(t);
-            if !self.metropolis(self.energy.delta_global(m.totals(), &d), hastings) {
+            if !self.metropolis(
+                self.energy.delta_global(m.totals(), &d) + de_local,
+                hastings,
+            ) {
                 return Ok((Outcome::Metropolis, None));
             }
             m.light_commit_flip(t, &d);
@@ -657,7 +662,8 @@ impl Updater {
             let de = self
                 .energy
                 .delta_global(m.totals(), &self.flip_preview.delta)
-                + self.energy.adhesion_flip_delta(m, &self.flip_preview);
+                + self.energy.adhesion_flip_delta(m, &self.flip_preview)
+                + de_local;
             if !self.metropolis(de, hastings) {
                 return Ok((Outcome::Metropolis, None));
             }
@@ -674,7 +680,8 @@ impl Updater {
         let old_totals = *m.totals();
         m.apply_flip(t, &mut undo);
         let mut de = self.energy.delta_global(&old_totals, &undo.delta)
-            + (self.energy.adhesion_of_nodes(m, &self.touched) - adhesion_before);
+            + (self.energy.adhesion_of_nodes(m, &self.touched) - adhesion_before)
+            + de_local;
         match self.local_energy(m, i, u) {
             Ok(a) => de += a - before,
             Err(e) => {

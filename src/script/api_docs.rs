@@ -60,6 +60,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("custom_energy", "custom_energy(Fn(\"name\"), params)", "script energy f(node, mesh, params), C++ flippy form: ΔE = f after − f before"),
     ("node_energy", "node_energy(Fn(\"name\"), params)", "per-node script energy, summed over the nodes an update touches"),
     ("elastic_region", "elastic_region(mesh, #{k, nodes})", "non-fluid region: bonds between the nodes never flip and carry springs k/2 (l − l0)², l0 = length now"),
+    ("line_tension", "line_tension(mesh, #{tau, nodes})", "domain of the nodes with boundary energy τ L (L: dual contour through mixed triangles); keeps a domain together"),
     ("particle", "particle(#{center, radius, w, shell, step, axes})", "sphere: nodes stay ≥ radius from center, −w per unit area within shell; step > 0 moves it by MC (axes \"xyz\" or \"z\")"),
     ("+", "energy + energy", "compose energy terms"),
     // updater
@@ -86,6 +87,8 @@ pub const API: &[(&str, &str, &str)] = &[
     ("wrapped_fraction", "mc.wrapped_fraction(k) -> float", "particle k's adhered area / 4π(radius + shell/2)²"),
     ("adhered_area", "mc.adhered_area(k) -> float", "membrane area in particle k's contact shell"),
     ("spring_energy", "mc.spring_energy", "Σ k/2 (l − l0)² of the elastic region"),
+    ("line_energy", "mc.line_energy", "τ L of the line_tension domain (0 without one)"),
+    ("line_length", "mc.line_length", "boundary length L of the line_tension domain"),
     ("adhesion_energy", "mc.adhesion_energy", "−Σ w A_i over nodes in particle shells"),
     ("step", "mc.step (get/set)", "move step δ"),
     ("move_acceptance", "mc.move_acceptance", "accepted fraction of moves"),

@@ -4,7 +4,9 @@
 use super::convert::{err, lift, node_list, vec3, Params, SResult};
 use super::handles::{EnergySpec, MeshHandle, UserSpec};
 use super::Ctx;
-use crate::energy::{BendingScheme, Constraint, Elastic, Energy, External, Particle, ParticleAxes};
+use crate::energy::{
+    BendingScheme, Constraint, Elastic, Energy, External, LineTension, Particle, ParticleAxes,
+};
 use crate::mc::UserEnergyForm;
 use rhai::{Dynamic, Engine, FnPtr, Map};
 use std::rc::Rc;
@@ -143,6 +145,23 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             }))
         },
     );
+    engine.register_fn(
+        "line_tension",
+        |mesh: MeshHandle, m: Map| -> SResult<EnergySpec> {
+            let p = Params::new("line_tension", m, &["tau", "nodes"])?;
+            let mb = mesh.read()?;
+            let nodes = match p.get("nodes") {
+                Some(v) => node_list(v, "line_tension: `nodes`", mb.n_nodes())?,
+                None => return err("line_tension: missing required parameter `nodes`"),
+            };
+            let tau = p.non_negative("tau", None)?;
+            let l = LineTension::new(mb.mesh(), tau, &nodes).or_else(err)?;
+            Ok(native(Energy {
+                line: Some(l),
+                ..Energy::default()
+            }))
+        },
+    );
     engine.register_fn("particle", |m: Map| -> SResult<EnergySpec> {
         let p = Params::new(
             "particle",
@@ -242,6 +261,13 @@ pub fn describe(e: &EnergySpec) -> String {
             el.k(),
             el.nodes().len(),
             el.springs().len()
+        ));
+    }
+    if let Some(l) = &n.line {
+        parts.push(format!(
+            "line_tension(tau = {}, {} nodes)",
+            l.tau(),
+            l.nodes().len()
         ));
     }
     for q in &n.particles {

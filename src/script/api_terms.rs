@@ -1,6 +1,6 @@
 //! Script read-outs of the state of native energy terms: the particles'
-//! centres, adhered areas and wrapped fractions, and the elastic region's
-//! spring energy.
+//! centres, adhered areas and wrapped fractions, the elastic region's
+//! spring energy and the domain's line energy and boundary length.
 
 use super::convert::{err, to_array, SResult};
 use super::handles::{McHandle, McState};
@@ -67,6 +67,21 @@ pub fn register(engine: &mut Engine) {
         let st = mc.read()?;
         let m = membrane(&st)?;
         Ok(st.updater.energy.spring_energy(&m))
+    });
+    engine.register_get("line_energy", |mc: &mut McHandle| -> SResult<f64> {
+        let st = mc.read()?;
+        let m = membrane(&st)?;
+        Ok(st.updater.energy.line_energy(&m))
+    });
+    engine.register_get("line_length", |mc: &mut McHandle| -> SResult<f64> {
+        let st = mc.read()?;
+        let m = membrane(&st)?;
+        Ok(st
+            .updater
+            .energy
+            .line
+            .as_ref()
+            .map_or(0.0, |l| l.length(m.mesh())))
     });
     engine.register_get("adhesion_energy", |mc: &mut McHandle| -> SResult<f64> {
         let st = mc.read()?;
