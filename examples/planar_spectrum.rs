@@ -4,12 +4,8 @@ use flippy::analysis::planar_run::{HeightWeights, PlanarRun};
 use flippy::energy::BendingScheme;
 use flippy::mc::McParams;
 
-fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
-    std::env::var(k)
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(d)
-}
+mod common;
+use common::env;
 
 fn main() {
     let n: usize = env("N", 24);

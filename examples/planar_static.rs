@@ -7,12 +7,8 @@ use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
 use flippy::mesh::{periodic_patch, Boundary, Vec3};
 
-fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
-    std::env::var(k)
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(d)
-}
+mod common;
+use common::env;
 
 fn main() {
     let n: usize = env("N", 24);
