@@ -8,7 +8,7 @@
 // once r_d > 4κ/τ; a C0 = 2/R_bud removes the bud's bending cost.
 // Measured (seed 5): at τ = 8 the boundary shrinks from 80 to 17 by sweep
 // 45 000 and to a neck of a few bonds (L ≈ 3.5) by 50 000; at τ = 5 it stalls
-// near 0.4 of its start (a constricted, unfinished bud) over 10⁵ sweeps, at
+// near 0.4 of its start (a constricted, unfinished bud) over 1.5·10⁵ sweeps, at
 // τ = 3 near 0.75.
 const N_TRIANG = 11;       // 1442 nodes
 const SWEEPS = 60000;
