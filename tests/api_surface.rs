@@ -348,7 +348,7 @@ fn energies_describe_their_terms() {
         "let m = icosphere(1, 3.0);\n\
          let e = helfrich(#{ kappa: 2.0, scheme: \"julicher\" }) + area_constraint(#{ k: 1.0, target: 10.0 })\n\
            + volume_constraint(#{ k: 3.0, target: 4.0 }) + tension(#{ sigma: 0.5 }) + pressure(#{ dp: -0.1 })\n\
-           + gravity(#{ g: 0.2 }) + elastic_region(m, #{ nodes: m.node(0).neighbours + [0], k: 5.0 })\n\
+           + gravity(#{ g: 0.2 }) + elastic_region(m, #{ nodes: m.node(0).neighbours + [0], k: 5.0 }) + line_tension(m, #{ tau: 0.5, nodes: [0, 1] })\n\
            + particle(#{ center: [0, 0, 9], radius: 1.0, shell: 0.25, w: 2 })\n\
            + custom_energy(|node, mesh, p| 0.0, #{});\n\
          `${e}|${helfrich(#{ kappa: 0.0 }) + tension(#{ sigma: 0.0 }) + pressure(#{ dp: 0.0 }) + wall(#{ z: -1.0 })}|${e.to_debug()}`",
@@ -365,6 +365,7 @@ fn energies_describe_their_terms() {
         "Gravity { g: 0.2 }",
         // Node 0 (valence 5) and its ring: 5 spokes and 5 rim bonds.
         "elastic_region(k = 5, 6 nodes, 10 springs)",
+        "line_tension(tau = 0.5, 2 nodes)",
         "particle(center = [0.0, 0.0, 9.0], radius = 1, w = 2, shell = 0.25, step = 0)",
         "script energy `anon$",
     ] {

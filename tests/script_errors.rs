@@ -108,6 +108,18 @@ fn energy_constructors_refuse_incomplete_terms() {
         ("force_no_nodes", M, "force(m, #{ f: [0.0, 0.0, 1.0] })", &["force: missing required parameter `nodes`"]),
         ("force_no_f", M, "force(m, #{ nodes: [1] })", &["force: missing required parameter `f`"]),
         ("elastic_no_nodes", M, "elastic_region(m, #{ k: 1.0 })", &["elastic_region: missing required parameter `nodes`"]),
+        (
+            "line_no_nodes",
+            M,
+            "line_tension(m, #{ tau: 1.0 })",
+            &["line_tension: missing required parameter `nodes`"],
+        ),
+        (
+            "line_negative_tau",
+            M,
+            "line_tension(m, #{ tau: -1.0, nodes: [0] })",
+            &["line_tension: `tau` must be ≥ 0, got -1"],
+        ),
         ("particle_no_center", "", "particle(#{ radius: 1.0, shell: 0.2 })", &["particle: missing required parameter `center`"]),
         ("particle_bad_axes", "", "particle(#{ center: [0, 0, 0], radius: 1.0, shell: 0.2, axes: \"xy\" })", &["particle: `axes` must be \"xyz\" or \"z\", got \"xy\""]),
         ("particle_no_shell", "", "particle(#{ center: [0, 0, 0], radius: 1.0 })", &["particle: missing required parameter `shell`"]),
