@@ -101,6 +101,9 @@ enum Command {
         /// Energy implementation: native, script (lowered), script-interpreted, or all.
         #[arg(long, default_value = "native", value_parser = ["native", "script", "script-interpreted", "all"])]
         energy: String,
+        /// Turn on strict self-avoidance (triangle–triangle checks) to measure its cost.
+        #[arg(long)]
+        strict: bool,
     },
     /// Render an egg file as a shaded PNG (coloured by mean curvature) and an SVG cross-section.
     #[command(
@@ -203,11 +206,12 @@ fn main() -> ExitCode {
             sweeps,
             seed,
             energy,
+            strict,
         } => {
             if which == "needs" {
                 cli::bench_needs::needs_command(n_triang, sweeps, seed)
             } else {
-                cli::bench::bench_command(n_triang, sweeps, seed, &energy)
+                cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict)
             }
         }
         Command::Render { egg, view, out } => cli::render::render(&egg, &view, out),

@@ -112,14 +112,30 @@ fn l_max_2_may_intersect_but_nothing_else_breaks() {
     assert!(run(Case::FloppyTwo).intersections > 0);
 }
 
-/// KNOWN FAILURE, kept visible: hard beads with l_max = 1.7 l_min (≤ √3) on a
-/// floppy vesicle (κ = 0.5 kT, deflated) do not keep it self-avoiding. Within
-/// ~100–300 sweeps two bonds longer than √2 l_min cross at a sharp crease
-/// (all four end nodes stay ≥ l_min apart, so neither the bond window nor the
-/// hard core objects). Run: `cargo test --release --test stability -- --ignored`.
+/// Strict self-avoidance closes the gap that hard beads leave at
+/// l_max = 1.7 l_min: the floppy vesicle that crosses itself without it (see
+/// `floppy_vesicle_l_max_1_7_hard_beads_only`) shows no intersection at any
+/// check of the same run, by the whole-mesh test, and the strict check did
+/// reject updates (so the case tests something).
 #[test]
-#[ignore = "known failure: l_max = 1.7 l_min lets creases cross at κ = 0.5 kT (docs/stability.md)"]
-fn floppy_vesicle_l_max_1_7() {
-    let r = assert_passes(Case::FloppySqrt3);
+fn floppy_vesicle_l_max_1_7_strict_does_not_intersect() {
+    let r = assert_passes(Case::FloppySqrt3Strict);
     assert_eq!(r.intersections, 0);
+    assert!(r.checks >= 40, "{} checks", r.checks);
+    let (moves, flips) = r.strict_rejections;
+    println!("strict rejections: {moves} moves, {flips} flips");
+    assert!(moves + flips > 0, "strict mode never rejected an update");
+}
+
+/// The finding behind strict mode, kept visible: hard beads alone with
+/// l_max = 1.7 l_min (≤ √3) do not keep a floppy vesicle (κ = 0.5 kT,
+/// deflated) self-avoiding. Within ~100–300 sweeps two bonds longer than
+/// √2 l_min cross at a sharp crease (all four end nodes stay ≥ l_min apart,
+/// so neither the bond window nor the hard core objects). Every other check
+/// passes.
+#[test]
+fn floppy_vesicle_l_max_1_7_hard_beads_only() {
+    let r = assert_passes(Case::FloppySqrt3);
+    assert!(r.intersections > 0, "the known crossing did not happen");
+    assert_eq!(r.strict_rejections, (0, 0));
 }

@@ -7,7 +7,8 @@
 //! a squashed sphere), high kT over κ (a crumpling vesicle), long runs of
 //! single updates (drift of the incrementally kept sums), flips at the
 //! valence limits, and self-avoidance of hard beads with l_max = 1.4, 1.7
-//! and 2 l_min on stiff and floppy deflated vesicles. Each report records non-finite values, spikes
+//! and 2 l_min on stiff and floppy deflated vesicles, and with strict
+//! self-avoidance (`McParams::strict_self_avoidance`) at 1.7. Each report records non-finite values, spikes
 //! (the largest |K_i|·l_min seen), self-intersections found by the
 //! independent triangle–triangle test of [`super::intersect`], the largest
 //! relative drift of the kept totals against a recompute from scratch, mesh
@@ -62,9 +63,12 @@ pub enum Case {
     /// Hard beads, l_max = 1.4 l_min (< √2), a floppy deflated vesicle
     /// (κ = 0.5 kT, v → 0.5): must never intersect itself.
     FloppySqrt2,
-    /// The floppy vesicle with l_max = 1.7 l_min (≤ √3): must never
-    /// intersect itself.
+    /// The floppy vesicle with l_max = 1.7 l_min (≤ √3) and hard beads
+    /// only: may pass through itself (two long bonds cross at a crease; the
+    /// finding that led to strict self-avoidance).
     FloppySqrt3,
+    /// The same with strict self-avoidance: must never intersect itself.
+    FloppySqrt3Strict,
     /// The floppy vesicle with l_max = 2 l_min: may pass through itself.
     FloppyTwo,
 }
@@ -91,6 +95,7 @@ pub const CASES: &[Case] = &[
     Case::StiffTwo,
     Case::FloppySqrt2,
     Case::FloppySqrt3,
+    Case::FloppySqrt3Strict,
     Case::FloppyTwo,
 ];
 
@@ -108,6 +113,7 @@ impl Case {
             Case::StiffTwo => "stiff_lmax_2.0",
             Case::FloppySqrt2 => "floppy_lmax_1.4",
             Case::FloppySqrt3 => "floppy_lmax_1.7",
+            Case::FloppySqrt3Strict => "floppy_lmax_1.7_strict",
             Case::FloppyTwo => "floppy_lmax_2.0",
         }
     }
@@ -127,6 +133,9 @@ impl Case {
             Case::StiffTwo => "κ = 10 kT, V → 0.6 V₀, hard beads, l_max = 2 l_min",
             Case::FloppySqrt2 => "κ = 0.5 kT, V → 0.5 V₀, hard beads, l_max = 1.4 l_min",
             Case::FloppySqrt3 => "κ = 0.5 kT, V → 0.5 V₀, hard beads, l_max = 1.7 l_min",
+            Case::FloppySqrt3Strict => {
+                "κ = 0.5 kT, V → 0.5 V₀, hard beads, l_max = 1.7 l_min, strict self-avoidance"
+            }
             Case::FloppyTwo => "κ = 0.5 kT, V → 0.5 V₀, hard beads, l_max = 2 l_min",
         }
     }
@@ -134,7 +143,7 @@ impl Case {
     /// What the default scheme must do.
     pub fn expect(self) -> Expect {
         match self {
-            Case::StiffTwo | Case::FloppyTwo => Expect::MayIntersect,
+            Case::StiffTwo | Case::FloppyTwo | Case::FloppySqrt3 => Expect::MayIntersect,
             _ => Expect::Pass,
         }
     }
@@ -201,6 +210,8 @@ pub struct CaseReport {
     pub obtuse_fraction: Option<f64>,
     /// Move and flip acceptance.
     pub acceptance: (f64, f64),
+    /// Moves and flips rejected by strict self-avoidance.
+    pub strict_rejections: (u64, u64),
     /// Reduced volume at the end.
     pub reduced_volume: f64,
     /// Wall time.
@@ -231,6 +242,7 @@ impl CaseReport {
             energy_error: None,
             obtuse_fraction: None,
             acceptance: (0.0, 0.0),
+            strict_rejections: (0, 0),
             reduced_volume: 0.0,
             seconds: 0.0,
         }
@@ -337,6 +349,7 @@ impl CaseReport {
         self.caches_match = m.caches_match_scratch();
         let s = mc.stats();
         self.acceptance = (s.moves.acceptance(), s.flips.acceptance());
+        self.strict_rejections = (s.moves.self_intersection, s.flips.self_intersection);
         self.reduced_volume = m.reduced_volume();
         self.seconds = t0.elapsed().as_secs_f64();
     }
@@ -458,6 +471,7 @@ pub fn run_case(
         | Case::StiffTwo
         | Case::FloppySqrt2
         | Case::FloppySqrt3
+        | Case::FloppySqrt3Strict
         | Case::FloppyTwo => self_avoid(case, scheme, size, seed),
     }
 }
@@ -767,7 +781,7 @@ fn self_avoid(
         Case::StiffSqrt3 => (1.7, 10.0, 0.6),
         Case::StiffTwo => (2.0, 10.0, 0.6),
         Case::FloppySqrt2 => (1.4, 0.5, 0.5),
-        Case::FloppySqrt3 => (1.7, 0.5, 0.5),
+        Case::FloppySqrt3 | Case::FloppySqrt3Strict => (1.7, 0.5, 0.5),
         _ => (2.0, 0.5, 0.5),
     };
     // Deflated, so that the membrane folds and its parts meet.
@@ -787,6 +801,7 @@ fn self_avoid(
         l_min: 1.0,
         l_max,
         step: 0.2,
+        strict_self_avoidance: case == Case::FloppySqrt3Strict,
         seed,
         ..McParams::default()
     };
@@ -827,12 +842,12 @@ pub fn csv(reports: &[CaseReport]) -> String {
     let mut s = String::from(
         "case,scheme,nodes,sweeps,checks,non_finite,spike,spike_start,spike_exact,min_node_area,intersections,\
          first_intersection,drift,caches_match,invalid,valence_min,valence_max,energy_error,obtuse_fraction,\
-         move_acceptance,flip_acceptance,reduced_volume,seconds,passed\n",
+         move_acceptance,flip_acceptance,reduced_volume,seconds,passed,strict_move_rejections,strict_flip_rejections\n",
     );
     let opt = |x: Option<f64>| x.map(|v| format!("{v:.6e}")).unwrap_or_default();
     for r in reports {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{:.6},{},{},{:.6e},{},{},{:.3e},{},\"{}\",{},{},{},{},{:.4},{:.4},{:.4},{:.2},{}\n",
+            "{},{},{},{},{},{},{:.6},{},{},{:.6e},{},{},{:.3e},{},\"{}\",{},{},{},{},{:.4},{:.4},{:.4},{:.2},{},{},{}\n",
             r.case,
             r.scheme,
             r.nodes,
@@ -856,7 +871,9 @@ pub fn csv(reports: &[CaseReport]) -> String {
             r.acceptance.1,
             r.reduced_volume,
             r.seconds,
-            r.passed()
+            r.passed(),
+            r.strict_rejections.0,
+            r.strict_rejections.1
         ));
     }
     s

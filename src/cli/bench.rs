@@ -49,6 +49,7 @@ pub fn demo_scene(n_triang: usize, seed: u64) -> Result<DemoScene, String> {
         min_valence: 4,
         max_valence: None,
         hard_core: true,
+        strict_self_avoidance: false,
         seed,
     };
     Ok(DemoScene {
@@ -83,19 +84,21 @@ pub struct BenchResult {
 }
 
 /// Run the demo scene for `sweeps` sweeps, with an optional user energy that
-/// replaces the native terms.
+/// replaces the native terms (`strict`: with strict self-avoidance).
 pub fn run_demo(
     n_triang: usize,
     sweeps: u64,
     seed: u64,
     user: Option<Box<dyn UserEnergy>>,
+    strict: bool,
 ) -> Result<BenchResult, String> {
     let DemoScene {
         mut membrane,
         energy,
-        params,
+        mut params,
         ..
     } = demo_scene(n_triang, seed)?;
+    params.strict_self_avoidance = strict;
     let native = if user.is_some() {
         Energy::default()
     } else {
@@ -231,8 +234,13 @@ pub fn run_demo_script(
     r.unwrap_or_else(|| Err("benchmark did not run".into()))
 }
 
-/// `flippy bench biconcave`: print figures, then one JSON line.
-pub fn bench_command(n_triang: usize, sweeps: u64, seed: u64, energy: &str) -> i32 {
+/// `flippy bench biconcave`: print figures, then one JSON line (`strict`:
+/// the native energy with strict self-avoidance on).
+pub fn bench_command(n_triang: usize, sweeps: u64, seed: u64, energy: &str, strict: bool) -> i32 {
+    if strict && energy != "native" {
+        eprintln!("error: --strict is measured with --energy native only");
+        return 2;
+    }
     let modes: Vec<&str> = if energy == "all" {
         vec!["native", "script", "script-interpreted"]
     } else {
@@ -247,7 +255,7 @@ pub fn bench_command(n_triang: usize, sweeps: u64, seed: u64, energy: &str) -> i
             sweeps
         };
         let r = match *mode {
-            "native" => run_demo(n_triang, s, seed, None),
+            "native" => run_demo(n_triang, s, seed, None, strict),
             "script" => run_demo_script(n_triang, s, seed, false),
             _ => run_demo_script(n_triang, s, seed, true),
         };

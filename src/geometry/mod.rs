@@ -8,6 +8,7 @@
 //! signed mean curvature is `2H_i = K_i · n̂_i` with the outward normal, so a sphere
 //! of radius R has 2H = +2/R.
 
+pub mod intersect;
 mod light;
 mod membrane;
 mod node;

@@ -12,6 +12,7 @@ mod params;
 mod particles;
 pub mod relax;
 mod stats;
+mod strict;
 
 pub use params::{BondRule, FlipMode, McParams, MoveShape};
 pub use relax::{relax, RelaxOptions, RelaxReport};
@@ -66,6 +67,7 @@ pub struct Updater {
     flip_preview: FlipPreview,
     touched: Vec<usize>,
     minimal_geometry: bool,
+    strict: strict::Strict,
 }
 
 /// The serializable state of an updater (for checkpoints).
@@ -96,6 +98,9 @@ pub enum Outcome {
     BondLength,
     /// Two non-bonded nodes would come closer than l_min.
     HardCore,
+    /// A moved or new triangle would meet another triangle (strict
+    /// self-avoidance only).
+    SelfIntersection,
     /// The flip is topologically invalid (valence, existing edge, fold-over, rim).
     Topology,
     /// A hard external wall or a particle's core forbids it.
@@ -108,6 +113,9 @@ impl Updater {
     /// Create an updater for `m` with native energy `energy`.
     pub fn new(m: &Membrane, energy: Energy, params: McParams) -> Result<Updater, String> {
         params.validate()?;
+        if params.strict_self_avoidance {
+            strict::check_mesh(m.mesh())?;
+        }
         energy.validate_for(m)?;
         energy.check_membrane(m)?;
         let mut u = Updater {
@@ -127,6 +135,7 @@ impl Updater {
             flip_preview: FlipPreview::default(),
             touched: Vec::with_capacity(32),
             minimal_geometry: true,
+            strict: strict::Strict::default(),
         };
         u.sync(m);
         Ok(u)
@@ -218,6 +227,10 @@ impl Updater {
     /// Restore a checkpointed state (the membrane must be the checkpointed one).
     pub fn restore(&mut self, m: &Membrane, s: UpdaterState) -> Result<(), String> {
         s.params.validate()?;
+        if s.params.strict_self_avoidance {
+            strict::check_mesh(m.mesh())?;
+            self.strict.reset(m.mesh());
+        }
         self.params = s.params;
         self.rng = s.rng;
         self.stats = s.stats;
@@ -245,8 +258,11 @@ impl Updater {
     /// Rebuild cell list and edge list if the membrane changed behind our back.
     fn sync(&mut self, m: &Membrane) {
         if self.synced != m.generation() {
-            if self.params.hard_core {
+            if self.params.hard_core || self.params.strict_self_avoidance {
                 self.cells = Some(CellList::new(m.mesh(), self.params.l_min));
+            }
+            if self.params.strict_self_avoidance {
+                self.strict.reset(m.mesh());
             }
             self.edges_stale = true;
             self.synced = m.generation();
@@ -397,6 +413,9 @@ impl Updater {
             if self.hard_core_violated(m, i, &p) {
                 return Ok(Outcome::HardCore);
             }
+            if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, &p) {
+                return Ok(Outcome::SelfIntersection);
+            }
             m.light_commit_move(i, p, &d);
         } else if u.is_none() {
             m.refresh();
@@ -421,6 +440,9 @@ impl Updater {
             // (cheaper on average) Metropolis test is exact and saves time.
             if self.hard_core_violated(m, i, &p) {
                 return Ok(Outcome::HardCore);
+            }
+            if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, &p) {
+                return Ok(Outcome::SelfIntersection);
             }
             m.commit_move(&self.move_preview);
         } else {
@@ -447,6 +469,8 @@ impl Updater {
                 Outcome::Metropolis
             } else if self.hard_core_violated(m, i, &p) {
                 Outcome::HardCore
+            } else if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, &p) {
+                Outcome::SelfIntersection
             } else {
                 Outcome::Accepted
             };
@@ -554,6 +578,22 @@ impl Updater {
         }
     }
 
+    /// Strict self-avoidance of moving node `i` to `p` (before or after the
+    /// move is applied: faces of `i` read `p`, the rings are the same).
+    #[cold]
+    fn strict_move_clear(&mut self, m: &Membrane, i: usize, p: &Vec3) -> bool {
+        let p = m.mesh().wrap(*p);
+        let cells = self.cells.as_ref().expect("strict mode keeps a cell list");
+        self.strict.move_clear(m.mesh(), cells, i, &p)
+    }
+
+    /// Strict self-avoidance of flip `t` (before it is applied).
+    #[cold]
+    fn strict_flip_clear(&mut self, m: &Membrane, t: FlipTopology) -> bool {
+        let cells = self.cells.as_ref().expect("strict mode keeps a cell list");
+        self.strict.flip_clear(m.mesh(), cells, t)
+    }
+
     /// Check the validity of flipping edge i–j; returns the flip quadrilateral.
     fn flip_check(&self, m: &Membrane, i: usize, j: usize) -> Result<FlipTopology, Outcome> {
         let mesh = m.mesh();
@@ -646,6 +686,9 @@ impl Updater {
             if !self.metropolis(self.energy.delta_global(m.totals(), &d), hastings) {
                 return Ok((Outcome::Metropolis, None));
             }
+            if self.params.strict_self_avoidance && !self.strict_flip_clear(m, t) {
+                return Ok((Outcome::SelfIntersection, None));
+            }
             m.light_commit_flip(t, &d);
             return Ok((Outcome::Accepted, Some(t)));
         }
@@ -661,6 +704,9 @@ impl Updater {
             if !self.metropolis(de, hastings) {
                 return Ok((Outcome::Metropolis, None));
             }
+            if self.params.strict_self_avoidance && !self.strict_flip_clear(m, t) {
+                return Ok((Outcome::SelfIntersection, None));
+            }
             m.commit_flip(&self.flip_preview);
             return Ok((Outcome::Accepted, Some(t)));
         }
@@ -670,6 +716,9 @@ impl Updater {
         self.touched.extend([t.i, t.j, t.k, t.l]);
         let before = self.local_energy(m, i, u)?;
         let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched);
+        // Decided on the unflipped mesh, reported after the Metropolis test
+        // as on the other paths.
+        let clear = !self.params.strict_self_avoidance || self.strict_flip_clear(m, t);
         let mut undo = std::mem::take(&mut self.undo);
         let old_totals = *m.totals();
         m.apply_flip(t, &mut undo);
@@ -683,15 +732,21 @@ impl Updater {
                 return Err(e);
             }
         }
-        let ok = self.metropolis(de, hastings);
-        if !ok {
+        let out = if !self.metropolis(de, hastings) {
+            Outcome::Metropolis
+        } else if !clear {
+            Outcome::SelfIntersection
+        } else {
+            Outcome::Accepted
+        };
+        if out != Outcome::Accepted {
             m.revert(&undo);
         }
         self.undo = undo;
-        Ok(if ok {
-            (Outcome::Accepted, Some(t))
+        Ok(if out == Outcome::Accepted {
+            (out, Some(t))
         } else {
-            (Outcome::Metropolis, None)
+            (out, None)
         })
     }
 

@@ -92,6 +92,11 @@ pub struct McParams {
     pub max_valence: Option<usize>,
     /// Hard beads of diameter l_min between non-bonded nodes.
     pub hard_core: bool,
+    /// Reject every update after which a moved or new triangle would meet
+    /// another triangle (exact self-avoidance of the surface, whatever the
+    /// bond window; off by default: it costs a local triangle search).
+    #[serde(default)]
+    pub strict_self_avoidance: bool,
     /// RNG seed.
     pub seed: u64,
 }
@@ -109,6 +114,7 @@ impl Default for McParams {
             min_valence: 4,
             max_valence: None,
             hard_core: true,
+            strict_self_avoidance: false,
             seed: 1,
         }
     }

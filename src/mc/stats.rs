@@ -19,6 +19,9 @@ pub struct KindStats {
     pub wall: u64,
     /// Rejected by the Metropolis test.
     pub metropolis: u64,
+    /// Rejected: a triangle would meet another (strict self-avoidance).
+    #[serde(default)]
+    pub self_intersection: u64,
 }
 
 impl KindStats {
@@ -33,6 +36,7 @@ impl KindStats {
             Outcome::Topology => self.topology += 1,
             Outcome::Wall => self.wall += 1,
             Outcome::Metropolis => self.metropolis += 1,
+            Outcome::SelfIntersection => self.self_intersection += 1,
         }
     }
 

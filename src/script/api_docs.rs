@@ -63,7 +63,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("particle", "particle(#{center, radius, w, shell, step, axes})", "sphere: nodes stay ≥ radius from center, −w per unit area within shell; step > 0 moves it by MC (axes \"xyz\" or \"z\")"),
     ("+", "energy + energy", "compose energy terms"),
     // updater
-    ("metropolis", "metropolis(mesh, energy, #{l_min, l_max, kT, step, seed, flip_mode, bond_rule, move_shape, min_valence, max_valence, hard_core})", "Metropolis updater"),
+    ("metropolis", "metropolis(mesh, energy, #{l_min, l_max, kT, step, seed, flip_mode, bond_rule, move_shape, min_valence, max_valence, hard_core, strict_self_avoidance})", "Metropolis updater; strict_self_avoidance: true rejects any update after which two triangles would meet (exact self-avoidance, slower)"),
     ("move_sweep", "mc.move_sweep()", "one move attempt per mobile node, shuffled order"),
     ("flip_sweep", "mc.flip_sweep()", "as many flip attempts as edges (counts one sweep)"),
     ("sweep", "mc.sweep() / mc.sweep(n)", "move sweep + flip sweep, n times"),

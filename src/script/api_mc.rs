@@ -28,6 +28,7 @@ const MC_KEYS: &[&str] = &[
     "min_valence",
     "max_valence",
     "hard_core",
+    "strict_self_avoidance",
 ];
 
 fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
@@ -59,6 +60,7 @@ fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
         min_valence: p.opt_uint("min_valence")?.unwrap_or(4) as usize,
         max_valence: p.opt_uint("max_valence")?.map(|v| v as usize),
         hard_core: p.bool_or("hard_core", true)?,
+        strict_self_avoidance: p.bool_or("strict_self_avoidance", false)?,
         seed: p.opt_uint("seed")?.unwrap_or(1),
     };
     if let Some(s) = ctx.opts.seed {
@@ -123,6 +125,23 @@ fn new_state(
                  the hard beads overlap at the start and could never separate; move them apart, scale the mesh up, \
                  lower l_min, or pass hard_core: false",
                 params.l_min
+            ));
+        }
+    }
+    if params.strict_self_avoidance {
+        // The check keeps a clean surface clean; it cannot undo a start that
+        // already passes through itself.
+        let found = lift(
+            crate::analysis::intersect::self_intersections(m.mesh())
+                .map_err(|e| format!("metropolis: strict_self_avoidance: {e}")),
+        )?;
+        if let Some(&[a, b]) = found.pairs.first() {
+            let tris = m.mesh().triangles();
+            return err(format!(
+                "metropolis: strict_self_avoidance: the starting mesh already intersects itself ({} triangle pairs, e.g. faces {:?} and {:?}); start from a surface without intersections",
+                found.count(),
+                tris[a],
+                tris[b]
             ));
         }
     }
@@ -293,6 +312,10 @@ fn kind_map(k: &KindStats) -> Map {
     m.insert("topology".into(), (k.topology as INT).into());
     m.insert("wall".into(), (k.wall as INT).into());
     m.insert("metropolis".into(), (k.metropolis as INT).into());
+    m.insert(
+        "self_intersection".into(),
+        (k.self_intersection as INT).into(),
+    );
     m
 }
 

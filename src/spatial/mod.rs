@@ -270,6 +270,61 @@ impl CellList {
         false
     }
 
+    /// Call `f` for every node closer than `r` to `p` (minimum image in
+    /// periodic boxes), each once, in a fixed order; unlike
+    /// [`CellList::any_within`], `r` may exceed the radius the list was built
+    /// for (the query then spans more than 27 cells). Positions are the
+    /// list's own copies. Exact for the same reason as `any_within`: along
+    /// an axis, two points closer than `r` lie at most ⌈r / cell⌉ cells
+    /// apart, and clamping a query point to the interior only brings it
+    /// closer to the nodes (which all lie in the interior).
+    pub fn for_each_within(&self, p: &Vec3, r: f64, mut f: impl FnMut(u32)) {
+        let r2 = r * r;
+        let (lx, ly) = match self.box_len {
+            [Some(lx), Some(ly)] => (lx, ly),
+            _ => (0.0, 0.0),
+        };
+        // Cell ranges per axis: (first, count), wrapped on periodic axes.
+        let range = |a: usize| -> (i64, i64) {
+            let d = self.dims[a];
+            let k = (r * self.inv_cell[a]).ceil().max(0.0).min(d as f64) as i64;
+            let c = self.coord(a, p[a]);
+            if a < 2 && self.box_len[a].is_some() {
+                if 2 * k + 1 >= d {
+                    (0, d)
+                } else {
+                    (c - k, 2 * k + 1)
+                }
+            } else {
+                let lo = (c - k).max(0);
+                (lo, (c + k).min(d - 1) - lo + 1)
+            }
+        };
+        let ((x0, nx), (y0, ny), (z0, nz)) = (range(0), range(1), range(2));
+        for x in x0..x0 + nx {
+            let x = x.rem_euclid(self.dims[0]);
+            for y in y0..y0 + ny {
+                let y = y.rem_euclid(self.dims[1]);
+                let row = (x * self.dims[1] + y) * self.dims[2];
+                for z in z0..z0 + nz {
+                    let mut j = self.head[(row + z) as usize];
+                    while j != NONE {
+                        let e = &self.entries[j as usize];
+                        let (mut dx, mut dy, dz) = (e.pos[0] - p.x, e.pos[1] - p.y, e.pos[2] - p.z);
+                        if lx > 0.0 {
+                            dx -= lx * (dx / lx).round();
+                            dy -= ly * (dy / ly).round();
+                        }
+                        if dx * dx + dy * dy + dz * dz < r2 {
+                            f(j);
+                        }
+                        j = e.next;
+                    }
+                }
+            }
+        }
+    }
+
     /// Whether the list starting at `first` holds a node within range of `p`
     /// that `skip` does not reject; `lx`, `ly` > 0 apply the minimum image.
     #[inline(always)]
