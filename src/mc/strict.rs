@@ -189,3 +189,117 @@ impl Strict {
         true
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::intersect::self_intersections;
+    use crate::mesh::{icosphere, icosphere_radius_for_bond, planar_patch};
+    use rand::{Rng, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    fn clean(mesh: &Mesh) -> bool {
+        self_intersections(mesh).unwrap().count() == 0
+    }
+
+    /// Large random moves (no bond window, no hard core), each decided by
+    /// the local check and by the whole-mesh test of the moved mesh: the two
+    /// agree on every proposal, and accepted ones crumple the surface.
+    fn moves_agree_with_the_whole_mesh_test(mut mesh: Mesh, step: f64, trials: usize) {
+        let mut cells = CellList::new(&mesh, 1.0);
+        let mut strict = Strict::default();
+        strict.reset(&mesh);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let (mut yes, mut no) = (0, 0);
+        for trial in 0..trials {
+            let i = rng.gen_range(0..mesh.n_nodes());
+            if mesh.is_frame(i) {
+                continue;
+            }
+            let d = Vec3::new(
+                rng.gen_range(-step..step),
+                rng.gen_range(-step..step),
+                rng.gen_range(-step..step),
+            );
+            let old = mesh.position(i);
+            let p = old + d;
+            let local = strict.move_clear(&mesh, &cells, i, &p);
+            mesh.set_position(i, p);
+            assert_eq!(local, clean(&mesh), "trial {trial}, node {i}");
+            if local {
+                cells.update(&mesh, i);
+                yes += 1;
+            } else {
+                mesh.set_position(i, old);
+                no += 1;
+            }
+        }
+        assert!(yes > trials / 10 && no > trials / 20, "{yes} clear, {no} not");
+    }
+
+    #[test]
+    fn moves_on_a_vesicle() {
+        let r = icosphere_radius_for_bond(3, 1.0);
+        moves_agree_with_the_whole_mesh_test(icosphere(3, r).unwrap(), 1.2, 1500);
+    }
+
+    #[test]
+    fn moves_on_a_framed_patch() {
+        moves_agree_with_the_whole_mesh_test(planar_patch(8, 8, 1.0).unwrap(), 1.0, 1500);
+    }
+
+    /// Flips of random edges of a crumpled vesicle, decided locally and by
+    /// the whole-mesh test of the flipped mesh.
+    #[test]
+    fn flips_agree_with_the_whole_mesh_test() {
+        let r = icosphere_radius_for_bond(3, 1.0);
+        let mut mesh = icosphere(3, r).unwrap();
+        let mut strict = Strict::default();
+        // Crumple with clean moves first, so that flips can cross faces.
+        let mut cells = CellList::new(&mesh, 1.0);
+        strict.reset(&mesh);
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        for _ in 0..4000 {
+            let i = rng.gen_range(0..mesh.n_nodes());
+            let d = Vec3::new(
+                rng.gen_range(-0.8..0.8),
+                rng.gen_range(-0.8..0.8),
+                rng.gen_range(-0.8..0.8),
+            );
+            let p = mesh.position(i) + d;
+            if strict.move_clear(&mesh, &cells, i, &p) {
+                mesh.set_position(i, p);
+                cells.update(&mesh, i);
+            }
+        }
+        assert!(clean(&mesh));
+        let (mut yes, mut no) = (0, 0);
+        for trial in 0..1500 {
+            let i = rng.gen_range(0..mesh.n_nodes());
+            let ring = mesh.ring(i);
+            let j = ring[rng.gen_range(0..ring.len())] as usize;
+            let Some(t) = mesh.flip_topology(i, j) else {
+                continue;
+            };
+            if mesh.bonded(t.k, t.l) || mesh.valence(i) <= 3 || mesh.valence(j) <= 3 {
+                continue;
+            }
+            let local = strict.flip_clear(&mesh, &cells, t);
+            let rec = mesh.flip(t);
+            assert_eq!(local, clean(&mesh), "trial {trial}, edge {i}–{j}");
+            if local {
+                yes += 1;
+            } else {
+                mesh.unflip(&rec);
+                no += 1;
+            }
+        }
+        assert!(yes > 100 && no > 20, "{yes} clear, {no} not");
+    }
+
+    #[test]
+    fn periodic_meshes_are_refused() {
+        let m = crate::mesh::periodic_patch(4, 4, 1.0).unwrap();
+        assert!(check_mesh(&m).unwrap_err().contains("periodic"));
+    }
+}

@@ -434,6 +434,38 @@ mod tests {
         assert_eq!(cl.any_within(&mesh, &p, 1.0, |j| j == 5), brute);
     }
 
+    /// `for_each_within` with radii beyond the list's finds exactly the
+    /// nodes a brute-force scan finds, open and periodic, inside and outside
+    /// the grid.
+    #[test]
+    fn wide_queries_match_brute_force() {
+        let r = icosphere_radius_for_bond(3, 1.0);
+        let meshes = [
+            icosphere(3, r).unwrap(),
+            planar_patch(10, 10, 1.0).unwrap(),
+            periodic_patch(8, 8, 1.0).unwrap(),
+            periodic_patch(4, 4, 0.6).unwrap(),
+        ];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for mesh in &meshes {
+            let cl = CellList::new(mesh, 1.0);
+            for _ in 0..300 {
+                let i = rng.gen_range(0..mesh.n_nodes());
+                let s = 3.0 * r;
+                let p = mesh.pos[i]
+                    + Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s));
+                let rad = rng.gen_range(0.5..4.0);
+                let mut got = Vec::new();
+                cl.for_each_within(&p, rad, |j| got.push(j));
+                got.sort_unstable();
+                let brute: Vec<u32> = (0..mesh.n_nodes() as u32)
+                    .filter(|&j| mesh.min_image(mesh.pos[j as usize] - p).norm() < rad)
+                    .collect();
+                assert_eq!(got, brute);
+            }
+        }
+    }
+
     #[test]
     fn matches_brute_force_in_a_periodic_box() {
         matches_brute_force(periodic_patch(8, 8, 1.0).unwrap(), 8.0);
