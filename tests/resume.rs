@@ -31,10 +31,29 @@ save_trace(mc, "trace.csv");
 "#;
 
 fn script(dir: &Path) -> PathBuf {
+    script_with(dir, SCRIPT)
+}
+
+fn script_with(dir: &Path, src: &str) -> PathBuf {
     let p = dir.join("run.rhai");
-    std::fs::write(&p, SCRIPT).unwrap();
+    std::fs::write(&p, src).unwrap();
     p
 }
+
+/// A floppy, deflated vesicle with strict self-avoidance, where the strict
+/// check rejects updates; the final counts of those rejections are saved.
+const STRICT_SCRIPT: &str = r#"
+const SWEEPS = 300;
+let mesh = icosphere(4, icosphere_radius(4, 1.0));
+let V0 = mesh.volume;
+let e = helfrich(#{ kappa: 0.5 }) + volume_constraint(#{ k: 10.0, target: 0.5 * V0 });
+let mc = metropolis(mesh, e, #{ l_min: 1.0, l_max: 1.7, step: 0.2, seed: 3, strict_self_avoidance: true });
+mc.run(SWEEPS, 50);
+save_egg(mesh, "final.json");
+save_trace(mc, "trace.csv");
+let s = mc.stats;
+save_csv("strict.csv", ["moves", "flips"], [[s.moves.self_intersection, s.flips.self_intersection]]);
+"#;
 
 fn run(script: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     flippy()
@@ -77,6 +96,42 @@ fn resume_from_a_periodic_checkpoint_is_bit_identical() {
     let r = run(&s, &b, &["--resume", ck.to_str().unwrap()]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     for f in ["final.json", "trace.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs after resume"
+        );
+    }
+}
+
+/// Resume with strict self-avoidance on: the checkpoint carries the
+/// setting, and the run continues bit-identically (the strict check's
+/// bond-length bound is rebuilt from the mesh, which changes no decision).
+#[test]
+fn resume_with_strict_self_avoidance_is_bit_identical() {
+    let d = tmp("strict");
+    let s = script_with(&d, STRICT_SCRIPT);
+    let a = d.join("a");
+    let r = run(
+        &s,
+        &a,
+        &["--checkpoint-every", "100", "--checkpoint", "ck_{sweep}.json"],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let counts = std::fs::read_to_string(a.join("strict.csv")).unwrap();
+    let total: u64 = counts
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|x| x.trim().parse::<f64>().unwrap() as u64)
+        .sum();
+    assert!(total > 0, "strict mode rejected nothing: {counts}");
+    let b = d.join("b");
+    let ck = a.join("ck_100.json");
+    let r = run(&s, &b, &["--resume", ck.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in ["final.json", "trace.csv", "strict.csv"] {
         assert_eq!(
             std::fs::read(a.join(f)).unwrap(),
             std::fs::read(b.join(f)).unwrap(),

@@ -155,8 +155,20 @@ pub fn segment_meets_triangle(p: &Vec3, q: &Vec3, t: &[Vec3; 3]) -> bool {
 /// Whether two closed triangles share at least one point (triangles with a
 /// common vertex always do: use [`mesh_triangles_intersect`] for mesh faces).
 pub fn triangles_intersect(t1: &[Vec3; 3], t2: &[Vec3; 3]) -> bool {
-    (0..3).any(|k| segment_meets_triangle(&t1[k], &t1[(k + 1) % 3], t2))
-        || (0..3).any(|k| segment_meets_triangle(&t2[k], &t2[(k + 1) % 3], t1))
+    // An edge test fails at once when its ends lie strictly on one side of
+    // the other triangle's plane. With the tolerance of all six points (at
+    // least that of any edge test's five), a triangle wholly on one side
+    // fails all three of its edge tests, which are then skipped: the same
+    // answer, faster.
+    let scale = extent(&[&t1[0], &t1[1], &t1[2], &t2[0], &t2[1], &t2[2]]);
+    let tol = COPLANAR_EPS * scale.powi(3);
+    let one_side = |t: &[Vec3; 3], of: &[Vec3; 3]| {
+        let s = t.map(|p| sign(orient3d(&of[0], &of[1], &of[2], &p), tol));
+        s[0] != 0 && s[0] == s[1] && s[1] == s[2]
+    };
+    (!one_side(t1, t2) && (0..3).any(|k| segment_meets_triangle(&t1[k], &t1[(k + 1) % 3], t2)))
+        || (!one_side(t2, t1)
+            && (0..3).any(|k| segment_meets_triangle(&t2[k], &t2[(k + 1) % 3], t1)))
 }
 
 /// Whether mesh faces `f1` and `f2` (node ids, positions from `x`) meet

@@ -10,15 +10,13 @@
 //! The pair predicate is [`crate::geometry::intersect`], the one the
 //! whole-mesh test uses.
 //!
-//! Which triangles could reach: a changed triangle lies within `s` of a
-//! centre (the moved node, or a corner of the flipped quadrilateral), `s`
-//! its longest edge from there. Every point of a triangle whose edges are at
-//! most L long lies within L/√3 of one of its corners (the circumradius of
-//! an acute triangle is at most L/√3; otherwise the farthest point lies on an
-//! edge, within L/2 of an end). So every triangle meeting a changed one has
-//! a corner within s + L/√3 of the centre, with L a bound on every bond of
-//! the mesh: the cell list finds those corners, their rings give the
-//! triangles. The bound L only grows (it is raised by each accepted update
+//! Which triangles could reach: every point of a triangle whose edges are
+//! at most L long lies within L/√3 of one of its corners (the circumradius
+//! of an acute triangle is at most L/√3; otherwise the farthest point lies
+//! on an edge, within L/2 of an end). So every triangle meeting a changed
+//! one has a corner within L/√3 of the changed triangles' bounding box,
+//! with L a bound on every bond of the mesh: the cell list finds those
+//! corners, their rings give the triangles. The bound L only grows (it is raised by each accepted update
 //! and recomputed when the mesh is changed from outside), and any valid
 //! bound gives the same decisions, so resumed runs stay bit-identical.
 
@@ -89,7 +87,7 @@ impl Strict {
             .map(|&j| (mesh.position(j as usize) - p).norm())
             .fold(0.0, f64::max);
         // The old star is replaced by the new one: skip every face of i.
-        self.gather(mesh, cells, p, star, |f| f.contains(&me), at);
+        self.gather(mesh, cells, |f| f.contains(&me), at);
         let clear = self.pairs_clear();
         if clear {
             self.reach = self.reach.max(star);
@@ -105,18 +103,9 @@ impl Strict {
         self.changed.clear();
         self.changed.push(face([i, l, k], at));
         self.changed.push(face([j, k, l], at));
-        let c = at(k);
-        let kl = (at(l) - c).norm();
-        let star = kl.max((at(i) - c).norm()).max((at(j) - c).norm());
+        let kl = (at(l) - at(k)).norm();
         // The two old faces are the only ones holding both i and j.
-        self.gather(
-            mesh,
-            cells,
-            &c,
-            star,
-            |f| f.contains(&i) && f.contains(&j),
-            at,
-        );
+        self.gather(mesh, cells, |f| f.contains(&i) && f.contains(&j), at);
         let clear = self.pairs_clear();
         if clear {
             self.reach = self.reach.max(kl);
@@ -125,13 +114,12 @@ impl Strict {
     }
 
     /// Collect in `faces` every face, but those `skip` names, with a corner
-    /// closer than `star` + L/√3 to `centre`, each once.
+    /// closer than L/√3 to the changed faces' bounding box, each once, and
+    /// whose own box meets that box.
     fn gather(
         &mut self,
         mesh: &Mesh,
         cells: &CellList,
-        centre: &Vec3,
-        star: f64,
         skip: impl Fn(&[u32; 3]) -> bool,
         at: impl Fn(u32) -> Vec3 + Copy,
     ) {
@@ -146,9 +134,15 @@ impl Strict {
         self.epoch += 1;
         let epoch = self.epoch;
         self.near.clear();
-        let r = (star + COVER * self.reach) * (1.0 + 1e-9);
+        let (mut lo, mut hi) = self.changed[0].2;
+        for c in &self.changed[1..] {
+            lo = lo.inf(&c.2 .0);
+            hi = hi.sup(&c.2 .1);
+        }
+        let union = (lo, hi);
+        let r = COVER * self.reach * (1.0 + 1e-9);
         let near = &mut self.near;
-        cells.for_each_within(centre, r, |n| near.push(n));
+        cells.for_each_near_box(&lo, &hi, r, |n| near.push(n));
         for &n in &self.near {
             self.stamp[n as usize] = epoch;
         }
@@ -167,7 +161,10 @@ impl Strict {
                 let first = |c: u32| c > n || self.stamp[c as usize] != epoch;
                 let f = [n, a, b];
                 if first(a) && first(b) && !skip(&f) {
-                    self.faces.push(face(f, at));
+                    let g = face(f, at);
+                    if boxes_overlap(&g.2, &union) {
+                        self.faces.push(g);
+                    }
                 }
             }
         }

@@ -270,16 +270,20 @@ impl CellList {
         false
     }
 
-    /// Call `f` for every node closer than `r` to `p` (minimum image in
-    /// periodic boxes), each once, in a fixed order; unlike
-    /// [`CellList::any_within`], `r` may exceed the radius the list was built
-    /// for (the query then spans more than 27 cells). Positions are the
-    /// list's own copies. Exact for the same reason as `any_within`: along
-    /// an axis, two points closer than `r` lie at most ⌈r / cell⌉ cells
-    /// apart, and clamping a query point to the interior only brings it
-    /// closer to the nodes (which all lie in the interior).
-    pub fn for_each_within(&self, p: &Vec3, r: f64, mut f: impl FnMut(u32)) {
+    /// Call `f` for every node closer than `r` to the box `[lo, hi]`
+    /// (Euclidean distance to the box; 0 inside it), each once, in a fixed
+    /// order. Unlike [`CellList::any_within`], `r` may exceed the radius the
+    /// list was built for: the query spans as many cells as the box needs.
+    /// In a periodic box, x and y distances are taken to the nearest image of
+    /// the box (exact while the box plus `r` spans less than half the box
+    /// lengths). Positions are the list's own copies. Exact for the same
+    /// reason as `any_within`: along an open axis the nodes all lie in the
+    /// interior cells, and clamping the query's ends to the interior only
+    /// brings them closer to the nodes.
+    pub fn for_each_near_box(&self, lo: &Vec3, hi: &Vec3, r: f64, mut f: impl FnMut(u32)) {
         let r2 = r * r;
+        let centre = (lo + hi) / 2.0;
+        let half = (hi - lo) / 2.0;
         let (lx, ly) = match self.box_len {
             [Some(lx), Some(ly)] => (lx, ly),
             _ => (0.0, 0.0),
@@ -287,17 +291,17 @@ impl CellList {
         // Cell ranges per axis: (first, count), wrapped on periodic axes.
         let range = |a: usize| -> (i64, i64) {
             let d = self.dims[a];
-            let k = (r * self.inv_cell[a]).ceil().max(0.0).min(d as f64) as i64;
-            let c = self.coord(a, p[a]);
+            let (c0, c1) = (self.coord(a, lo[a] - r), self.coord(a, hi[a] + r));
             if a < 2 && self.box_len[a].is_some() {
-                if 2 * k + 1 >= d {
+                // The extent in cells, from the unwrapped coordinates.
+                let span = ((hi[a] - lo[a] + 2.0 * r) * self.inv_cell[a]).ceil() as i64 + 1;
+                if span >= d {
                     (0, d)
                 } else {
-                    (c - k, 2 * k + 1)
+                    (c0, span)
                 }
             } else {
-                let lo = (c - k).max(0);
-                (lo, (c + k).min(d - 1) - lo + 1)
+                (c0, c1 - c0 + 1)
             }
         };
         let ((x0, nx), (y0, ny), (z0, nz)) = (range(0), range(1), range(2));
@@ -310,12 +314,18 @@ impl CellList {
                     let mut j = self.head[(row + z) as usize];
                     while j != NONE {
                         let e = &self.entries[j as usize];
-                        let (mut dx, mut dy, dz) = (e.pos[0] - p.x, e.pos[1] - p.y, e.pos[2] - p.z);
+                        let (mut dx, mut dy, dz) = (
+                            e.pos[0] - centre.x,
+                            e.pos[1] - centre.y,
+                            e.pos[2] - centre.z,
+                        );
                         if lx > 0.0 {
                             dx -= lx * (dx / lx).round();
                             dy -= ly * (dy / ly).round();
                         }
-                        if dx * dx + dy * dy + dz * dz < r2 {
+                        let out = |d: f64, h: f64| (d.abs() - h).max(0.0);
+                        let (ox, oy, oz) = (out(dx, half.x), out(dy, half.y), out(dz, half.z));
+                        if ox * ox + oy * oy + oz * oz < r2 {
                             f(j);
                         }
                         j = e.next;
@@ -434,9 +444,9 @@ mod tests {
         assert_eq!(cl.any_within(&mesh, &p, 1.0, |j| j == 5), brute);
     }
 
-    /// `for_each_within` with radii beyond the list's finds exactly the
-    /// nodes a brute-force scan finds, open and periodic, inside and outside
-    /// the grid.
+    /// `for_each_near_box` with distances beyond the list's radius finds
+    /// exactly the nodes a brute-force scan finds, open and periodic, inside
+    /// and outside the grid.
     #[test]
     fn wide_queries_match_brute_force() {
         let r = icosphere_radius_for_bond(3, 1.0);
@@ -454,12 +464,21 @@ mod tests {
                 let s = 3.0 * r;
                 let p = mesh.pos[i]
                     + Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s));
-                let rad = rng.gen_range(0.5..4.0);
+                let rad = rng.gen_range(0.5..3.0);
+                let half = Vec3::new(
+                    rng.gen_range(0.0..1.5),
+                    rng.gen_range(0.0..1.5),
+                    rng.gen_range(0.0..1.5),
+                );
                 let mut got = Vec::new();
-                cl.for_each_within(&p, rad, |j| got.push(j));
+                cl.for_each_near_box(&(p - half), &(p + half), rad, |j| got.push(j));
                 got.sort_unstable();
                 let brute: Vec<u32> = (0..mesh.n_nodes() as u32)
-                    .filter(|&j| mesh.min_image(mesh.pos[j as usize] - p).norm() < rad)
+                    .filter(|&j| {
+                        let d = mesh.min_image(mesh.pos[j as usize] - p);
+                        let o = d.abs() - half;
+                        o.map(|c| c.max(0.0)).norm() < rad
+                    })
                     .collect();
                 assert_eq!(got, brute);
             }
