@@ -292,6 +292,24 @@ fn catalogue() -> Vec<Case> {
             &["case.rhai:2:", "render_png: unknown parameter `colour`", "valid keys: view, title, color"],
         ),
         Case::script("missing_required_key", &with_params("l_max: 1.6"), &["metropolis: missing required parameter `l_min`"]),
+        Case::script(
+            "string_for_strict_self_avoidance",
+            &with_params("l_min: 1.0, l_max: 1.6, strict_self_avoidance: \"yes\""),
+            &["case.rhai:2:", "metropolis: `strict_self_avoidance` must be true or false"],
+        ),
+        Case::script(
+            "strict_self_avoidance_on_a_periodic_patch",
+            "let m = periodic_patch(6, 6, 1.2);\n\
+             let mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6, strict_self_avoidance: true });\n",
+            &["case.rhai:2:", "metropolis: strict_self_avoidance", "periodic meshes are not supported"],
+        ),
+        Case::script(
+            "strict_self_avoidance_from_an_intersecting_start",
+            "let m = icosphere(2, icosphere_radius(2, 1.1));\nlet p = m.node(0);\n\
+             m.set_position(0, [-1.5 * p.x, -1.5 * p.y, -1.5 * p.z]);\n\
+             let mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6, hard_core: false, strict_self_avoidance: true });\n",
+            &["case.rhai:4:", "metropolis: strict_self_avoidance: the starting mesh already intersects itself", "triangle pairs"],
+        ),
         // ---- scripts: impossible numbers ----
         Case::script("nan_kappa", "let e = helfrich(#{ kappa: 0.0 / 0.0 });\n", &["helfrich: `kappa` must be a finite number, got NaN"]),
         Case::script("inf_l_max", &with_params("l_min: 1.0, l_max: 1.0 / 0.0"), &["metropolis: `l_max` must be a finite number, got inf"]),

@@ -115,7 +115,12 @@ fn resume_with_strict_self_avoidance_is_bit_identical() {
     let r = run(
         &s,
         &a,
-        &["--checkpoint-every", "100", "--checkpoint", "ck_{sweep}.json"],
+        &[
+            "--checkpoint-every",
+            "100",
+            "--checkpoint",
+            "ck_{sweep}.json",
+        ],
     );
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let counts = std::fs::read_to_string(a.join("strict.csv")).unwrap();

@@ -9,10 +9,10 @@
 //! boxes; each pair is tested once, in the grid cell that holds the lower
 //! corner of the overlap of the two boxes.
 
+use crate::geometry::intersect::{boxes_overlap, triangle_box};
 pub use crate::geometry::intersect::{
     mesh_triangles_intersect, segment_meets_triangle, triangles_intersect,
 };
-use crate::geometry::intersect::{boxes_overlap, triangle_box};
 use crate::mesh::{Boundary, Mesh, Vec3};
 
 /// Self-intersections of a mesh: pairs of triangles that meet anywhere other
@@ -46,10 +46,7 @@ pub fn self_intersections(mesh: &Mesh) -> Result<Intersections, String> {
     if tris.is_empty() {
         return Ok(Intersections::default());
     }
-    let boxes: Vec<(Vec3, Vec3)> = tris
-        .iter()
-        .map(|t| triangle_box(&t.map(x)))
-        .collect();
+    let boxes: Vec<(Vec3, Vec3)> = tris.iter().map(|t| triangle_box(&t.map(x))).collect();
     // Cells as wide as the largest triangle box: each triangle spans at most
     // two cells per axis.
     let mut lo = boxes[0].0;

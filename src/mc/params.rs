@@ -161,9 +161,10 @@ impl McParams {
     /// A warning when the bond window lets a hard bead slip through a
     /// triangle (l_max > √3 l_min). Below that, two bonds longer than √2 l_min
     /// can still cross at sharp creases of very floppy membranes (κ ≲ 0.5 kT;
-    /// docs/stability.md), which no bond window above √2 l_min excludes.
+    /// docs/stability.md), which no bond window above √2 l_min excludes;
+    /// strict self-avoidance excludes both, so it silences the warning.
     pub fn warning(&self) -> Option<String> {
-        if self.l_max > 3f64.sqrt() * self.l_min {
+        if self.l_max > 3f64.sqrt() * self.l_min && !self.strict_self_avoidance {
             Some(format!(
                 "warning: l_max = {} > √3·l_min = {:.4}: a hard bead can slip through a triangle, so the membrane is not self-avoiding (Gompper & Kroll)",
                 self.l_max,

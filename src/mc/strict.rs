@@ -74,13 +74,20 @@ impl Strict {
     /// bond bound to the moved node's new bonds (the move is then accepted).
     pub(super) fn move_clear(&mut self, mesh: &Mesh, cells: &CellList, i: usize, p: &Vec3) -> bool {
         let me = i as u32;
-        let at = |n: u32| if n == me { *p } else { mesh.position(n as usize) };
+        let at = |n: u32| {
+            if n == me {
+                *p
+            } else {
+                mesh.position(n as usize)
+            }
+        };
         let ring = mesh.ring(i);
         let v = ring.len();
         let slots = if mesh.ring_closed(i) { v } else { v - 1 };
         self.changed.clear();
         for k in 0..slots {
-            self.changed.push(face([me, ring[k], ring[(k + 1) % v]], at));
+            self.changed
+                .push(face([me, ring[k], ring[(k + 1) % v]], at));
         }
         let star = ring
             .iter()
@@ -231,7 +238,10 @@ mod tests {
                 no += 1;
             }
         }
-        assert!(yes > trials / 10 && no > trials / 20, "{yes} clear, {no} not");
+        assert!(
+            yes > trials / 10 && no > trials / 20,
+            "{yes} clear, {no} not"
+        );
     }
 
     #[test]

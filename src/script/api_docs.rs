@@ -23,6 +23,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("bond_range", "mesh.bond_range() -> [min, max]", "shortest and longest bond"),
     ("validate", "mesh.validate()", "check manifold, orientation, Euler characteristic (error names the node)"),
     ("euler_characteristic", "mesh.euler_characteristic()", "V − E + F"),
+    ("self_intersections", "mesh.self_intersections() -> int", "triangle pairs that meet other than at shared vertices/edges (whole-mesh test; closed and framed meshes)"),
     ("scale", "mesh.scale(sx, sy, sz) / mesh.scale(s)", "scale positions"),
     ("translate", "mesh.translate(dx, dy, dz)", "shift positions"),
     ("copy", "mesh.copy() -> Mesh", "independent copy"),

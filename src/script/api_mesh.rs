@@ -142,6 +142,10 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             Err(e) => err(format!("invalid mesh: {e}")),
         }
     });
+    engine.register_fn("self_intersections", |m: &mut MeshHandle| -> SResult<INT> {
+        let found = crate::analysis::intersect::self_intersections(m.read()?.mesh());
+        Ok(lift(found)?.count() as INT)
+    });
     engine.register_fn(
         "euler_characteristic",
         |m: &mut MeshHandle| -> SResult<INT> { Ok(m.read()?.mesh().euler_characteristic()) },

@@ -463,7 +463,11 @@ mod tests {
                 let i = rng.gen_range(0..mesh.n_nodes());
                 let s = 3.0 * r;
                 let p = mesh.pos[i]
-                    + Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s));
+                    + Vec3::new(
+                        rng.gen_range(-s..s),
+                        rng.gen_range(-s..s),
+                        rng.gen_range(-s..s),
+                    );
                 let rad = rng.gen_range(0.5..3.0);
                 let half = Vec3::new(
                     rng.gen_range(0.0..1.5),
