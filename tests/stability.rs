@@ -39,18 +39,13 @@ fn obtuse_squashed_sphere() {
     assert!(r.obtuse_fraction.unwrap() > 0.25, "{:?}", r.obtuse_fraction);
 }
 
-/// κ = 0.25 kT at l_max = 1.7 l_min: no NaN, spike, drift or broken mesh.
-/// Self-intersection is not asserted here: at this κ the window lets creases
-/// cross after a few hundred sweeps (see `floppy_vesicle_l_max_1_7`), which
-/// the self-avoidance cases cover.
+/// κ = 0.25 kT at l_max = 1.7 l_min with strict self-avoidance (hard beads
+/// alone let creases cross at this κ, see `floppy_vesicle_l_max_1_7_*`): no
+/// NaN, spike, drift, broken mesh or self-intersection.
 #[test]
 fn high_kt_over_kappa() {
-    let r = run(Case::HighKt);
-    assert!(
-        r.failures_besides_intersection().is_empty(),
-        "{:?}",
-        r.failures()
-    );
+    let r = assert_passes(Case::HighKt);
+    assert_eq!(r.intersections, 0);
 }
 
 #[test]
@@ -62,15 +57,10 @@ fn long_run_of_single_updates_does_not_drift() {
 }
 
 /// Flips with valence limits 4..8 never leave them (checked after every
-/// flip sweep). Self-intersection: as for `high_kt_over_kappa` (κ = 0).
+/// flip sweep); κ = 0, so strict self-avoidance as for `high_kt_over_kappa`.
 #[test]
 fn flips_at_the_valence_limits() {
-    let r = run(Case::ValenceLimit);
-    assert!(
-        r.failures_besides_intersection().is_empty(),
-        "{:?}",
-        r.failures()
-    );
+    let r = assert_passes(Case::ValenceLimit);
     assert!(r.valence.0 >= 4 && r.valence.1 <= 8, "{:?}", r.valence);
     // The limits are reached, so the check is not vacuous.
     assert_eq!(r.valence, (4, 8));
@@ -79,12 +69,7 @@ fn flips_at_the_valence_limits() {
 /// The lowest allowed minimum valence, 3: reached and never undercut.
 #[test]
 fn flips_down_to_valence_three() {
-    let r = run(Case::ValenceThree);
-    assert!(
-        r.failures_besides_intersection().is_empty(),
-        "{:?}",
-        r.failures()
-    );
+    let r = assert_passes(Case::ValenceThree);
     assert_eq!(r.valence.0, 3);
 }
 

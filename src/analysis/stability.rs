@@ -123,12 +123,12 @@ impl Case {
         match self {
             Case::ObtuseJitter => "sphere, tangential jitter 0.45 l, moves only, κ = 10 kT",
             Case::ObtuseSquash => "sphere squashed to c/a = 0.25, moves only, κ = 10 kT",
-            Case::HighKt => "vesicle, κ = 0.25 kT, hard beads, l_max = 1.7 l_min, flips",
+            Case::HighKt => "vesicle, κ = 0.25 kT, l_max = 1.7 l_min, flips, strict self-avoidance",
             Case::LongRun => {
                 "demo vesicle (κ = 10, area + volume), single moves and flips, no re-sum"
             }
-            Case::ValenceLimit => "κ = 0, 1 move + 3 flip sweeps per sweep, valence 4..8",
-            Case::ValenceThree => "κ = 0, 1 move + 3 flip sweeps per sweep, min valence 3",
+            Case::ValenceLimit => "κ = 0, 1 move + 3 flip sweeps per sweep, valence 4..8, strict",
+            Case::ValenceThree => "κ = 0, 1 move + 3 flip sweeps per sweep, min valence 3, strict",
             Case::StiffSqrt3 => "κ = 10 kT, V → 0.6 V₀, hard beads, l_max = 1.7 l_min",
             Case::StiffTwo => "κ = 10 kT, V → 0.6 V₀, hard beads, l_max = 2 l_min",
             Case::FloppySqrt2 => "κ = 0.5 kT, V → 0.5 V₀, hard beads, l_max = 1.4 l_min",
@@ -138,6 +138,18 @@ impl Case {
             }
             Case::FloppyTwo => "κ = 0.5 kT, V → 0.5 V₀, hard beads, l_max = 2 l_min",
         }
+    }
+
+    /// Whether the case runs with strict self-avoidance. The floppy cases
+    /// (κ ≤ 0.5 kT, κ = 0) test robustness of the geometry and the flips;
+    /// hard beads alone do not keep such membranes from passing through
+    /// themselves at l_max = 1.7 (the `floppy_lmax_1.7` finding), so they use
+    /// the configuration meant for them and must not intersect either.
+    pub fn strict(self) -> bool {
+        matches!(
+            self,
+            Case::FloppySqrt3Strict | Case::HighKt | Case::ValenceLimit | Case::ValenceThree
+        )
     }
 
     /// What the default scheme must do.
@@ -631,6 +643,7 @@ fn high_kt(scheme: BendingScheme, size: Size, seed: u64) -> Result<CaseReport, S
         l_min: 1.0,
         l_max: 1.7,
         step: 0.15,
+        strict_self_avoidance: Case::HighKt.strict(),
         seed,
         ..McParams::default()
     };
@@ -734,6 +747,7 @@ fn valence(case: Case, scheme: BendingScheme, size: Size, seed: u64) -> Result<C
         step: 0.15,
         min_valence: min_v,
         max_valence: max_v,
+        strict_self_avoidance: case.strict(),
         seed,
         ..McParams::default()
     };
@@ -801,7 +815,7 @@ fn self_avoid(
         l_min: 1.0,
         l_max,
         step: 0.2,
-        strict_self_avoidance: case == Case::FloppySqrt3Strict,
+        strict_self_avoidance: case.strict(),
         seed,
         ..McParams::default()
     };
