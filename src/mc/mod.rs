@@ -208,7 +208,13 @@ impl Updater {
         UpdaterState {
             params: self.params.clone(),
             rng: self.rng.clone(),
-            edges: self.edges.clone(),
+            // A stale list is rebuilt on restore, as the uninterrupted run
+            // would rebuild it before its next use: nothing to store.
+            edges: if self.edges_stale {
+                Vec::new()
+            } else {
+                self.edges.clone()
+            },
             stats: self.stats.clone(),
             sweeps: self.sweeps,
             edges_stale: self.edges_stale,
@@ -271,6 +277,11 @@ impl Updater {
         let kt = self.params.kt;
         if kt == 0.0 {
             return de <= 0.0;
+        }
+        if de <= 0.0 && hastings >= 1.0 {
+            // Then w = exp(−ΔE/kT)·h ≥ 1 (kT is finite and > 0): accepted with
+            // no uniform drawn, exactly as below, without the call to exp.
+            return true;
         }
         let w = (-de / kt).exp() * hastings;
         w >= 1.0 || self.rng.gen::<f64>() < w
@@ -780,10 +791,9 @@ impl Updater {
     /// [`Updater::flip_sweep`] with a borrowed user energy.
     pub fn flip_sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
         self.sync(m);
-        // Both edge-count modes need the list (the random-neighbour mode only its length).
-        self.fresh_edges(m);
         match self.params.flip_mode {
             FlipMode::UniformEdge => {
+                self.fresh_edges(m);
                 let ne = self.edges.len();
                 for _ in 0..ne {
                     let e = self.rng.gen_range(0..ne);
@@ -800,7 +810,8 @@ impl Updater {
             }
             FlipMode::RandomNeighbour => {
                 let n = m.n_nodes();
-                for _ in 0..self.edges.len() {
+                // Only the number of bonds, which flips keep.
+                for _ in 0..m.mesh().n_edges() {
                     let i = self.rng.gen_range(0..n);
                     let v = m.mesh().valence(i);
                     let j = m.mesh().ring(i)[self.rng.gen_range(0..v)] as usize;
@@ -822,10 +833,11 @@ impl Updater {
             }
         }
         if self.params.flip_mode != FlipMode::UniformEdge {
-            // Node-based modes do not keep the edge list in step; rebuild it in
-            // canonical order so the state at a sweep boundary is reproducible.
-            canonical_edges_into(m.mesh(), &mut self.edges);
-            self.edges_stale = false;
+            // Node-based modes do not keep the edge list in step. It is rebuilt
+            // in canonical order only when a uniform-edge sweep needs it (a
+            // rebuild every sweep cost ~3 % of the C++ protocol's time), so the
+            // state at a sweep boundary stays reproducible.
+            self.edges_stale = true;
         }
         self.resum(m, u);
         self.synced = m.generation();
