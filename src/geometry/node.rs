@@ -83,16 +83,10 @@ impl Corner {
 
 /// All three corners of the counter-clockwise triangle (u, v, w), computed
 /// once from u's frame with edge vectors `e_uv = x_v − x_u`, `e_uw = x_w − x_u`,
-/// written to `out` = (u's, v's, w's). `with_cone` is false in periodic boxes,
-/// where positions are wrapped and the cone from the origin means nothing.
+/// returned in the order (u's, v's, w's). `with_cone` is false in periodic
+/// boxes, where positions are wrapped and the cone from the origin means nothing.
 #[inline(always)]
-pub(crate) fn triangle(
-    xu: &Vec3,
-    e_uv: &Vec3,
-    e_uw: &Vec3,
-    with_cone: bool,
-    out: [&mut Corner; 3],
-) {
+pub(crate) fn triangle(xu: &Vec3, e_uv: &Vec3, e_uw: &Vec3, with_cone: bool) -> [Corner; 3] {
     let e_vw = e_uw - e_uv;
     let cross = e_uv.cross(e_uw);
     let two_area = cross.norm();
@@ -105,25 +99,34 @@ pub(crate) fn triangle(
     // Mixed area (Meyer et al. 2003): Voronoi shares for a non-obtuse
     // triangle, else half of it to the obtuse vertex and a quarter to each
     // other one, so that shares stay positive and sum to the triangle's area.
+    // About half the triangles of a fluid membrane are obtuse, so both forms
+    // are computed and selected without branches (the same values as
+    // branching: only the choice is made differently).
     let (half, quarter) = (0.25 * two_area, 0.125 * two_area);
-    let share = if dot_u < 0.0 {
-        [half, quarter, quarter]
-    } else if dot_v < 0.0 {
-        [quarter, half, quarter]
-    } else if dot_w < 0.0 {
-        [quarter, quarter, half]
-    } else {
-        let (l_uv, l_uw, l_vw) = (
-            e_uv.norm_squared(),
-            e_uw.norm_squared(),
-            e_vw.norm_squared(),
-        );
-        [
-            0.125 * (cot_v * l_uw + cot_w * l_uv),
-            0.125 * (cot_u * l_vw + cot_w * l_uv),
-            0.125 * (cot_u * l_vw + cot_v * l_uw),
-        ]
-    };
+    let (l_uv, l_uw, l_vw) = (
+        e_uv.norm_squared(),
+        e_uw.norm_squared(),
+        e_vw.norm_squared(),
+    );
+    let voronoi = [
+        0.125 * (cot_v * l_uw + cot_w * l_uv),
+        0.125 * (cot_u * l_vw + cot_w * l_uv),
+        0.125 * (cot_u * l_vw + cot_v * l_uw),
+    ];
+    // Which form applies, as a table row: the first obtuse vertex in the
+    // order u, v, w (0–2), or none (3), found as the lowest set bit. NaN
+    // compares false, as with branches: a degenerate triangle takes the
+    // Voronoi form. (Float selects or an if-chain compile to branches or a
+    // jump table; this stays branch-free.)
+    let (ou, ov, ow) = (dot_u < 0.0, dot_v < 0.0, dot_w < 0.0);
+    let row = ((ou as u32) | (ov as u32) << 1 | (ow as u32) << 2 | 8).trailing_zeros() as usize;
+    let forms = [
+        [half, quarter, quarter],
+        [quarter, half, quarter],
+        [quarter, quarter, half],
+        voronoi,
+    ];
+    let share = forms[row];
     // The triangle's cone from the origin, (1/3) A_T (x_T · n̂_T), shared in
     // proportion to the mixed-area parts (stored times 3).
     let height = if with_cone { xu.dot(&cross) * inv } else { 0.0 };
@@ -133,9 +136,7 @@ pub(crate) fn triangle(
         e_vw * cot_u - e_uv * cot_w,
         -(e_uw * cot_v + e_vw * cot_u),
     ];
-    for (k, o) in out.into_iter().enumerate() {
-        *o = Corner::new(share[k], share[k] * height, &kvec[k], &cross);
-    }
+    std::array::from_fn(|k| Corner::new(share[k], share[k] * height, &kvec[k], &cross))
 }
 
 /// The corners of triangle `ids` (counter-clockwise) at positions `pos`,
@@ -149,32 +150,35 @@ pub(crate) fn triangle_at<const PERIODIC: bool>(
     pos: [&Vec3; 3],
     out: [&mut Corner; 3],
 ) {
-    let r = if ids[0] < ids[1] {
-        if ids[0] < ids[2] {
+    // r: where the smallest id sits. Which one it is looks random to the
+    // branch predictor, so the rotation is done by indexing, not branching.
+    let (a, b, c) = (ids[0], ids[1], ids[2]);
+    let r = if a < b {
+        if a < c {
             0
         } else {
             2
         }
-    } else if ids[1] < ids[2] {
+    } else if b < c {
         1
     } else {
         2
     };
-    // (u, v, w): the rotation of the input order that starts there (only
-    // pointers are selected; the triangle is evaluated once, below).
-    let [o0, o1, o2] = out;
-    let ([xu, xv, xw], out) = match r {
-        0 => (pos, [o0, o1, o2]),
-        1 => ([pos[1], pos[2], pos[0]], [o1, o2, o0]),
-        _ => ([pos[2], pos[0], pos[1]], [o2, o0, o1]),
-    };
-    triangle(
+    // (u, v, w): the rotation of the input order that starts at r.
+    let ring = [pos[0], pos[1], pos[2], pos[0], pos[1]];
+    let (xu, xv, xw) = (ring[r], ring[r + 1], ring[r + 2]);
+    let t = triangle(
         xu,
         &edge::<PERIODIC>(mesh, xu, xv),
         &edge::<PERIODIC>(mesh, xu, xw),
         !PERIODIC,
-        out,
     );
+    // Rotated slot j is input slot (j + r) mod 3: each corner is stored
+    // straight through the selected reference.
+    const TO: [[usize; 3]; 3] = [[0, 1, 2], [1, 2, 0], [2, 0, 1]];
+    for (c, &k) in t.into_iter().zip(&TO[r]) {
+        *out[k] = c;
+    }
 }
 
 /// Running sum of a node's corners, folded in ring order starting from zero
