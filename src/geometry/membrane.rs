@@ -55,6 +55,33 @@ impl Totals {
     }
 }
 
+/// The per-node arrays a move reads for each neighbour, all cut to the
+/// node count: one bounds check then covers every array (the compiler cannot
+/// know that separate `Vec`s have equal lengths).
+struct NodeSlices<'a> {
+    rings: &'a [Vec<u32>],
+    frame: &'a [bool],
+    corners: &'a [Vec<Corner>],
+    geom: &'a [NodeGeom],
+    helf: &'a [f64],
+    c0: &'a [f64],
+}
+
+impl<'a> NodeSlices<'a> {
+    #[inline(always)]
+    fn of(m: &'a Membrane) -> NodeSlices<'a> {
+        let n = m.mesh.rings.len();
+        NodeSlices {
+            rings: &m.mesh.rings[..n],
+            frame: &m.mesh.frame[..n],
+            corners: &m.corners[..n],
+            geom: &m.geom[..n],
+            helf: &m.helf[..n],
+            c0: &m.c0[..n],
+        }
+    }
+}
+
 /// Marks a missing slot (an open fan has no slot past its ends).
 const NO_SLOT: u32 = u32::MAX;
 
@@ -521,28 +548,33 @@ impl Membrane {
         pv.own_helf = pv.own_geom.helfrich(self.c0[i]);
         pv.delta
             .add_change((&self.geom[i], self.helf[i]), (&pv.own_geom, pv.own_helf));
+        let nodes = NodeSlices::of(self);
         for (&j, u) in ring.iter().zip(pv.ring.iter_mut()) {
-            self.neighbour_after_move(j as usize, i, u);
-            pv.delta.add_change(
-                (&self.geom[j as usize], self.helf[j as usize]),
-                (&u.geom, u.helf),
-            );
+            let j = j as usize;
+            self.neighbour_after_move(&nodes, j, i, u);
+            pv.delta
+                .add_change((&nodes.geom[j], nodes.helf[j]), (&u.geom, u.helf));
         }
     }
 
     /// Neighbour `j`'s new geometry when its neighbour `i` moves, from its
     /// two new corners already in `u.corners` (before and after i).
     #[inline(always)]
-    fn neighbour_after_move(&self, j: usize, i: usize, u: &mut NeighbourUpdate) {
-        let mesh = &self.mesh;
-        let rj = &mesh.rings[j];
+    fn neighbour_after_move(
+        &self,
+        nodes: &NodeSlices,
+        j: usize,
+        i: usize,
+        u: &mut NeighbourUpdate,
+    ) {
+        let rj = &nodes.rings[j];
         let vj = rj.len();
-        let closed = mesh.ring_closed(j);
+        let closed = !nodes.frame[j];
         let q = rj
             .iter()
             .position(|&n| n as usize == i)
             .expect("rings are symmetric");
-        let old = &self.corners[j];
+        let old = &nodes.corners[j];
         u.node = j as u32;
         // Slot before i: (rj[q − 1], i); slot after i: (i, rj[q + 1]). An open
         // fan has no slot before its first or after its last neighbour.
@@ -571,7 +603,7 @@ impl Membrane {
             sum.add(c);
         }
         u.geom = sum.finish(closed);
-        u.helf = u.geom.helfrich(self.c0[j]);
+        u.helf = u.geom.helfrich(nodes.c0[j]);
     }
 
     /// Commit a previewed move (the membrane must not have changed since the preview).

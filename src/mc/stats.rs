@@ -26,14 +26,15 @@ impl KindStats {
     #[inline]
     pub fn record(&mut self, o: Outcome) {
         self.attempts += 1;
-        match o {
-            Outcome::Accepted => self.accepted += 1,
-            Outcome::BondLength => self.bond_length += 1,
-            Outcome::HardCore => self.hard_core += 1,
-            Outcome::Topology => self.topology += 1,
-            Outcome::Wall => self.wall += 1,
-            Outcome::Metropolis => self.metropolis += 1,
-        }
+        // Branch-free: a `match` here compiles to a jump table whose target
+        // changes from one attempt to the next.
+        let is = |x: Outcome| (o == x) as u64;
+        self.accepted += is(Outcome::Accepted);
+        self.bond_length += is(Outcome::BondLength);
+        self.hard_core += is(Outcome::HardCore);
+        self.topology += is(Outcome::Topology);
+        self.wall += is(Outcome::Wall);
+        self.metropolis += is(Outcome::Metropolis);
     }
 
     /// Accepted fraction (0 when nothing was attempted).

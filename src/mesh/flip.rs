@@ -42,8 +42,11 @@ impl Mesh {
         if !closed && (p == 0 || p + 1 == v) {
             return None;
         }
-        let k = ring[(p + 1) % v] as usize;
-        let l = ring[(p + v - 1) % v] as usize;
+        // Neighbours in the ring with wrap-around, by a compare instead of
+        // `%` (an integer division: four of them were a tenth of a flip
+        // attempt's time).
+        let k = ring[next(p, v)] as usize;
+        let l = ring[prev(p, v)] as usize;
         // j must see the same two triangles (j, k, i) and (j, i, l).
         let rj = &self.rings[j];
         let vj = rj.len();
@@ -51,7 +54,7 @@ impl Mesh {
         if !self.ring_closed(j) && (q == 0 || q + 1 == vj) {
             return None;
         }
-        if rj[(q + vj - 1) % vj] as usize != k || rj[(q + 1) % vj] as usize != l {
+        if rj[prev(q, vj)] as usize != k || rj[next(q, vj)] as usize != l {
             return None;
         }
         Some(FlipTopology { i, j, k, l })
@@ -85,6 +88,26 @@ impl Mesh {
         self.rings[k].remove(r.at_k);
         self.rings[j].insert(r.at_j, i as u32);
         self.rings[i].insert(r.at_i, j as u32);
+    }
+}
+
+/// Index after `p` in a ring of length `v`, wrapping to 0.
+#[inline(always)]
+fn next(p: usize, v: usize) -> usize {
+    if p + 1 == v {
+        0
+    } else {
+        p + 1
+    }
+}
+
+/// Index before `p` in a ring of length `v`, wrapping to `v − 1`.
+#[inline(always)]
+fn prev(p: usize, v: usize) -> usize {
+    if p == 0 {
+        v - 1
+    } else {
+        p - 1
     }
 }
 
