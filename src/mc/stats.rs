@@ -19,6 +19,9 @@ pub struct KindStats {
     pub wall: u64,
     /// Rejected by the Metropolis test.
     pub metropolis: u64,
+    /// Rejected: a triangle would meet another (strict self-avoidance).
+    #[serde(default)]
+    pub self_intersection: u64,
 }
 
 impl KindStats {
@@ -35,6 +38,7 @@ impl KindStats {
         self.topology += is(Outcome::Topology);
         self.wall += is(Outcome::Wall);
         self.metropolis += is(Outcome::Metropolis);
+        self.self_intersection += is(Outcome::SelfIntersection);
     }
 
     /// Accepted fraction (0 when nothing was attempted).
