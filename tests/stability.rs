@@ -39,18 +39,13 @@ fn obtuse_squashed_sphere() {
     assert!(r.obtuse_fraction.unwrap() > 0.25, "{:?}", r.obtuse_fraction);
 }
 
-/// κ = 0.25 kT at l_max = 1.7 l_min: no NaN, spike, drift or broken mesh.
-/// Self-intersection is not asserted here: at this κ the window lets creases
-/// cross after a few hundred sweeps (see `floppy_vesicle_l_max_1_7`), which
-/// the self-avoidance cases cover.
+/// κ = 0.25 kT at l_max = 1.7 l_min with strict self-avoidance (hard beads
+/// alone let creases cross at this κ, see `floppy_vesicle_l_max_1_7_*`): no
+/// NaN, spike, drift, broken mesh or self-intersection.
 #[test]
 fn high_kt_over_kappa() {
-    let r = run(Case::HighKt);
-    assert!(
-        r.failures_besides_intersection().is_empty(),
-        "{:?}",
-        r.failures()
-    );
+    let r = assert_passes(Case::HighKt);
+    assert_eq!(r.intersections, 0);
 }
 
 #[test]
@@ -62,15 +57,10 @@ fn long_run_of_single_updates_does_not_drift() {
 }
 
 /// Flips with valence limits 4..8 never leave them (checked after every
-/// flip sweep). Self-intersection: as for `high_kt_over_kappa` (κ = 0).
+/// flip sweep); κ = 0, so strict self-avoidance as for `high_kt_over_kappa`.
 #[test]
 fn flips_at_the_valence_limits() {
-    let r = run(Case::ValenceLimit);
-    assert!(
-        r.failures_besides_intersection().is_empty(),
-        "{:?}",
-        r.failures()
-    );
+    let r = assert_passes(Case::ValenceLimit);
     assert!(r.valence.0 >= 4 && r.valence.1 <= 8, "{:?}", r.valence);
     // The limits are reached, so the check is not vacuous.
     assert_eq!(r.valence, (4, 8));
@@ -79,12 +69,7 @@ fn flips_at_the_valence_limits() {
 /// The lowest allowed minimum valence, 3: reached and never undercut.
 #[test]
 fn flips_down_to_valence_three() {
-    let r = run(Case::ValenceThree);
-    assert!(
-        r.failures_besides_intersection().is_empty(),
-        "{:?}",
-        r.failures()
-    );
+    let r = assert_passes(Case::ValenceThree);
     assert_eq!(r.valence.0, 3);
 }
 
@@ -112,16 +97,32 @@ fn l_max_2_may_intersect_but_nothing_else_breaks() {
     assert!(run(Case::FloppyTwo).intersections > 0);
 }
 
-/// KNOWN FAILURE, kept visible: hard beads with l_max = 1.7 l_min (≤ √3) on a
-/// floppy vesicle (κ = 0.5 kT, deflated) do not keep it self-avoiding. Within
-/// ~100–300 sweeps two bonds longer than √2 l_min cross at a sharp crease
-/// (all four end nodes stay ≥ l_min apart, so neither the bond window nor the
-/// hard core objects). Run: `cargo test --release --test stability -- --ignored`.
+/// Strict self-avoidance closes the gap that hard beads leave at
+/// l_max = 1.7 l_min: the floppy vesicle that crosses itself without it (see
+/// `floppy_vesicle_l_max_1_7_hard_beads_only`) shows no intersection at any
+/// check of the same run, by the whole-mesh test, and the strict check did
+/// reject updates (so the case tests something).
 #[test]
-#[ignore = "known failure: l_max = 1.7 l_min lets creases cross at κ = 0.5 kT (docs/stability.md)"]
-fn floppy_vesicle_l_max_1_7() {
-    let r = assert_passes(Case::FloppySqrt3);
+fn floppy_vesicle_l_max_1_7_strict_does_not_intersect() {
+    let r = assert_passes(Case::FloppySqrt3Strict);
     assert_eq!(r.intersections, 0);
+    assert!(r.checks >= 40, "{} checks", r.checks);
+    let (moves, flips) = r.strict_rejections;
+    println!("strict rejections: {moves} moves, {flips} flips");
+    assert!(moves + flips > 0, "strict mode never rejected an update");
+}
+
+/// The finding behind strict mode, kept visible: hard beads alone with
+/// l_max = 1.7 l_min (≤ √3) do not keep a floppy vesicle (κ = 0.5 kT,
+/// deflated) self-avoiding. Within ~100–300 sweeps two bonds longer than
+/// √2 l_min cross at a sharp crease (all four end nodes stay ≥ l_min apart,
+/// so neither the bond window nor the hard core objects). Every other check
+/// passes.
+#[test]
+fn floppy_vesicle_l_max_1_7_hard_beads_only() {
+    let r = assert_passes(Case::FloppySqrt3);
+    assert!(r.intersections > 0, "the known crossing did not happen");
+    assert_eq!(r.strict_rejections, (0, 0));
 }
 
 /// The chart's tables: every (case, scheme) report in the CSV with the same

@@ -92,6 +92,11 @@ pub struct McParams {
     pub max_valence: Option<usize>,
     /// Hard beads of diameter l_min between non-bonded nodes.
     pub hard_core: bool,
+    /// Reject every update after which a moved or new triangle would meet
+    /// another triangle (exact self-avoidance of the surface, whatever the
+    /// bond window; off by default: it costs a local triangle search).
+    #[serde(default)]
+    pub strict_self_avoidance: bool,
     /// RNG seed.
     pub seed: u64,
 }
@@ -109,6 +114,7 @@ impl Default for McParams {
             min_valence: 4,
             max_valence: None,
             hard_core: true,
+            strict_self_avoidance: false,
             seed: 1,
         }
     }
@@ -155,9 +161,10 @@ impl McParams {
     /// A warning when the bond window lets a hard bead slip through a
     /// triangle (l_max > √3 l_min). Below that, two bonds longer than √2 l_min
     /// can still cross at sharp creases of very floppy membranes (κ ≲ 0.5 kT;
-    /// docs/stability.md), which no bond window above √2 l_min excludes.
+    /// docs/stability.md), which no bond window above √2 l_min excludes;
+    /// strict self-avoidance excludes both, so it silences the warning.
     pub fn warning(&self) -> Option<String> {
-        if self.l_max > 3f64.sqrt() * self.l_min {
+        if self.l_max > 3f64.sqrt() * self.l_min && !self.strict_self_avoidance {
             Some(format!(
                 "warning: l_max = {} > √3·l_min = {:.4}: a hard bead can slip through a triangle, so the membrane is not self-avoiding (Gompper & Kroll)",
                 self.l_max,

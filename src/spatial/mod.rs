@@ -270,6 +270,71 @@ impl CellList {
         false
     }
 
+    /// Call `f` for every node closer than `r` to the box `[lo, hi]`
+    /// (Euclidean distance to the box; 0 inside it), each once, in a fixed
+    /// order. Unlike [`CellList::any_within`], `r` may exceed the radius the
+    /// list was built for: the query spans as many cells as the box needs.
+    /// In a periodic box, x and y distances are taken to the nearest image of
+    /// the box (exact while the box plus `r` spans less than half the box
+    /// lengths). Positions are the list's own copies. Exact for the same
+    /// reason as `any_within`: along an open axis the nodes all lie in the
+    /// interior cells, and clamping the query's ends to the interior only
+    /// brings them closer to the nodes.
+    pub fn for_each_near_box(&self, lo: &Vec3, hi: &Vec3, r: f64, mut f: impl FnMut(u32)) {
+        let r2 = r * r;
+        let centre = (lo + hi) / 2.0;
+        let half = (hi - lo) / 2.0;
+        let (lx, ly) = match self.box_len {
+            [Some(lx), Some(ly)] => (lx, ly),
+            _ => (0.0, 0.0),
+        };
+        // Cell ranges per axis: (first, count), wrapped on periodic axes.
+        let range = |a: usize| -> (i64, i64) {
+            let d = self.dims[a];
+            let (c0, c1) = (self.coord(a, lo[a] - r), self.coord(a, hi[a] + r));
+            if a < 2 && self.box_len[a].is_some() {
+                // The extent in cells, from the unwrapped coordinates.
+                let span = ((hi[a] - lo[a] + 2.0 * r) * self.inv_cell[a]).ceil() as i64 + 1;
+                if span >= d {
+                    (0, d)
+                } else {
+                    (c0, span)
+                }
+            } else {
+                (c0, c1 - c0 + 1)
+            }
+        };
+        let ((x0, nx), (y0, ny), (z0, nz)) = (range(0), range(1), range(2));
+        for x in x0..x0 + nx {
+            let x = x.rem_euclid(self.dims[0]);
+            for y in y0..y0 + ny {
+                let y = y.rem_euclid(self.dims[1]);
+                let row = (x * self.dims[1] + y) * self.dims[2];
+                for z in z0..z0 + nz {
+                    let mut j = self.head[(row + z) as usize];
+                    while j != NONE {
+                        let e = &self.entries[j as usize];
+                        let (mut dx, mut dy, dz) = (
+                            e.pos[0] - centre.x,
+                            e.pos[1] - centre.y,
+                            e.pos[2] - centre.z,
+                        );
+                        if lx > 0.0 {
+                            dx -= lx * (dx / lx).round();
+                            dy -= ly * (dy / ly).round();
+                        }
+                        let out = |d: f64, h: f64| (d.abs() - h).max(0.0);
+                        let (ox, oy, oz) = (out(dx, half.x), out(dy, half.y), out(dz, half.z));
+                        if ox * ox + oy * oy + oz * oz < r2 {
+                            f(j);
+                        }
+                        j = e.next;
+                    }
+                }
+            }
+        }
+    }
+
     /// Whether the list starting at `first` holds a node within range of `p`
     /// that `skip` does not reject; `lx`, `ly` > 0 apply the minimum image.
     #[inline(always)]
@@ -377,6 +442,51 @@ mod tests {
         let p = mesh.pos[5];
         let brute = (0..mesh.n_nodes()).any(|j| j != 5 && (mesh.pos[j] - p).norm_squared() < 1.0);
         assert_eq!(cl.any_within(&mesh, &p, 1.0, |j| j == 5), brute);
+    }
+
+    /// `for_each_near_box` with distances beyond the list's radius finds
+    /// exactly the nodes a brute-force scan finds, open and periodic, inside
+    /// and outside the grid.
+    #[test]
+    fn wide_queries_match_brute_force() {
+        let r = icosphere_radius_for_bond(3, 1.0);
+        let meshes = [
+            icosphere(3, r).unwrap(),
+            planar_patch(10, 10, 1.0).unwrap(),
+            periodic_patch(8, 8, 1.0).unwrap(),
+            periodic_patch(4, 4, 0.6).unwrap(),
+        ];
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for mesh in &meshes {
+            let cl = CellList::new(mesh, 1.0);
+            for _ in 0..300 {
+                let i = rng.gen_range(0..mesh.n_nodes());
+                let s = 3.0 * r;
+                let p = mesh.pos[i]
+                    + Vec3::new(
+                        rng.gen_range(-s..s),
+                        rng.gen_range(-s..s),
+                        rng.gen_range(-s..s),
+                    );
+                let rad = rng.gen_range(0.5..3.0);
+                let half = Vec3::new(
+                    rng.gen_range(0.0..1.5),
+                    rng.gen_range(0.0..1.5),
+                    rng.gen_range(0.0..1.5),
+                );
+                let mut got = Vec::new();
+                cl.for_each_near_box(&(p - half), &(p + half), rad, |j| got.push(j));
+                got.sort_unstable();
+                let brute: Vec<u32> = (0..mesh.n_nodes() as u32)
+                    .filter(|&j| {
+                        let d = mesh.min_image(mesh.pos[j as usize] - p);
+                        let o = d.abs() - half;
+                        o.map(|c| c.max(0.0)).norm() < rad
+                    })
+                    .collect();
+                assert_eq!(got, brute);
+            }
+        }
     }
 
     #[test]
