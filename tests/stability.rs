@@ -159,13 +159,17 @@ fn reports_tabulate_every_case_and_scheme() {
     let lines: Vec<&str> = table.lines().collect();
     assert_eq!(lines.len(), 1 + reports.len());
     let header: Vec<&str> = lines[0].split(',').collect();
-    assert_eq!((header[0], header[header.len() - 1]), ("case", "passed"));
+    assert_eq!(header[0], "case");
+    let passed = header
+        .iter()
+        .position(|&h| h == "passed")
+        .expect("a `passed` column");
     for (line, r) in lines[1..].iter().zip(&reports) {
         let cells: Vec<&str> = line.split(',').collect();
         assert_eq!(cells.len(), header.len(), "{line}");
         assert_eq!((cells[0], cells[1]), (r.case.as_str(), r.scheme.as_str()));
         assert_eq!(cells[2], r.nodes.to_string());
-        assert_eq!(cells[cells.len() - 1], r.passed().to_string());
+        assert_eq!(cells[passed], r.passed().to_string());
     }
 
     let md = markdown(&reports);
