@@ -11,7 +11,7 @@
 //! input κ) with its block error, and the frozen-lattice harmonic value.
 //! Env: N, A, KAPPA, EQUIL, SWEEPS, EVERY, STEP, SEED, NMAX, L_MAX, MODE.
 use flippy::analysis::planar_run::{projected_node_areas, HeightWeights};
-use flippy::analysis::quenched::quenched_height_spectrum;
+use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
 use flippy::analysis::spectrum::planar_height_spectrum;
 use flippy::analysis::stats::TimeSeries;
 use flippy::energy::Energy;
@@ -49,13 +49,7 @@ fn main() {
     for _ in 0..env("EQUIL", 3000u64) {
         mc.sweep(&mut m).unwrap();
     }
-    let flat: Vec<Vec3> = m
-        .mesh()
-        .positions()
-        .iter()
-        .map(|p| Vec3::new(p.x, p.y, 0.0))
-        .collect();
-    m.set_positions(flat);
+    m.set_positions(flat_positions(m.mesh()));
     let frozen = quenched_height_spectrum(&m, kappa, n_max, HeightWeights::ProjectedArea).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(env("SEED", 7u64) + 1000);
     let mut order: Vec<usize> = (0..m.n_nodes()).collect();

@@ -2,6 +2,7 @@
 //! h = ε cos(q·x) on the nodes' in-plane positions (perfect lattice, then a
 //! lattice randomised by fluid MC) and compare the discrete energy with the
 //! continuum ¼ ε² q⁴ lx ly.
+use flippy::analysis::quenched::flat_positions;
 use flippy::energy::{bending_energy, BendingScheme, Energy};
 use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
@@ -18,12 +19,7 @@ fn main() {
         unreachable!()
     };
     let report = |m: &mut Membrane, label: &str| {
-        let flat: Vec<Vec3> = m
-            .mesh()
-            .positions()
-            .iter()
-            .map(|p| Vec3::new(p.x, p.y, 0.0))
-            .collect();
+        let flat = flat_positions(m.mesh());
         for (nx, ny) in [
             (1, 0),
             (0, 1),

@@ -14,7 +14,7 @@
 
 use crate::analysis::planar_run::{projected_node_areas, HeightWeights};
 use crate::geometry::Membrane;
-use crate::mesh::{Boundary, Vec3};
+use crate::mesh::{Boundary, Mesh, Vec3};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
@@ -30,6 +30,15 @@ pub struct QuenchedMode {
     /// `⟨|h_q|²⟩` at kT = 1 with `h_q = (1/N) Σ w_i (h_i − h̄) e^{−iq·x_i}`, the
     /// convention of [`crate::analysis::spectrum::planar_height_spectrum`].
     pub variance: f64,
+}
+
+/// The node positions of `mesh` projected onto the plane z = 0 (in-plane
+/// positions kept): the flat lattice of a fluctuating patch.
+pub fn flat_positions(mesh: &Mesh) -> Vec<Vec3> {
+    mesh.positions()
+        .iter()
+        .map(|p| Vec3::new(p.x, p.y, 0.0))
+        .collect()
 }
 
 /// The frozen-lattice spectrum of `m` (a periodic patch; its heights are set
@@ -50,12 +59,7 @@ pub fn quenched_height_spectrum(
     };
     let mut m = m.clone();
     let n = m.n_nodes();
-    let flat: Vec<Vec3> = m
-        .mesh()
-        .positions()
-        .iter()
-        .map(|p| Vec3::new(p.x, p.y, 0.0))
-        .collect();
+    let flat = flat_positions(m.mesh());
     m.set_positions(flat.clone());
     let area: Vec<f64> = (0..n).map(|i| m.node(i).area).collect();
     // C_ij = ∂K_i^z/∂h_j by a central difference: K^z is odd in h on a flat mesh,
