@@ -593,3 +593,183 @@ fn the_paper_energy_lowers_to_a_short_program() {
     eprintln!("lowered paper energy: {:.1} ns per evaluation", t * 1e9);
     assert!(t.is_finite() && t > 0.0);
 }
+
+/// The function lowers and fails on every node on both sides; the native error names `needle`.
+fn assert_both_fail(defs: &str, name: &str, needle: &str) {
+    let r = compare(defs, name, "#{}", true);
+    assert!(
+        get_bool(&r, "lowered"),
+        "`{name}` did not lower: {}",
+        get_str(&r, "reason")
+    );
+    assert_eq!(
+        get_int(&r, "error_mismatches"),
+        0,
+        "`{name}`: one side failed where the other did not"
+    );
+    assert!(get_int(&r, "errors") > 0, "`{name}` did not fail");
+    let e = get_str(&r, "first_error");
+    assert!(
+        e.contains(needle),
+        "`{name}` error should mention {needle:?}: {e}"
+    );
+}
+
+#[test]
+fn integer_operators_and_predicates_agree() {
+    let defs = r#"
+fn f(n, m, p) {
+    let v = n.valence;
+    let w = -v + (v & 3) + (v | 8) + (v ^ 5) + min(v, 6) + max(v, 5) + (+v);
+    let c = (if v < 6 { 1 } else { 0 }) + (if v <= 5 { 2 } else { 0 }) + (if 6 > v { 4 } else { 0 })
+        + (if v.is_zero() { 8 } else { 0 }) + (if is_odd(v) { 16 } else { 0 }) + (if v.is_even { 32 } else { 0 });
+    let b = { let t = n.x; t > 0.0 };
+    let q = if n.y > 0.0 { true } else { n.z > 0.0 };
+    let k = { let a = v * 2; a - 1 };
+    (w + c + k).to_float() + (if b { 0.5 } else { 0.25 }) + (if q { 0.125 } else { 0.0 })
+}
+fn g(n, m, p) {
+    let a = n.area;
+    let s = (if a.is_finite() { 1.0 } else { 0.0 }) + (if is_infinite(a) { 2.0 } else { 0.0 })
+        + (if a.is_zero() { 4.0 } else { 0.0 }) + (if is_nan(a) { 8.0 } else { 0.0 });
+    n.x + 1.0;
+    n.valence + 1;
+    n.y > 0.0;
+    s + m.area + m.volume + m.unit_bending_energy + sign(n.x) + sign(0.0)
+}
+fn h(n, m, p) {
+    let x = p.a / p.b + p.a % p.b + p.a ** p.b + sqrt(p.a) + hypot(p.a, p.b) + p.a.to_int() + sign(p.b)
+        + (-p.a) + (if !p.t { 1.0 } else { 0.0 }) + (if p.i < 3 { 1.0 } else { 0.0 }) + (if p.t == true { 1.0 } else { 0.0 })
+        + (if p.a > p.b { 1.0 } else { 0.0 }) + (-p.i) + (p.i & 1) + (p.i | 2) + (p.i ^ 7);
+    if p.t { x + n.area } else { x - n.area }
+}
+"#;
+    assert_agrees(defs, "f", "#{}", true);
+    assert_agrees(defs, "g", "#{}", true);
+    assert_agrees(defs, "h", "#{a: 7.5, b: 2.0, i: 5, t: true}", true);
+    assert_agrees(defs, "h", "#{a: 7.5, b: 2.0, i: 5, t: false}", false);
+}
+
+#[test]
+fn checked_integer_and_conversion_errors_happen_on_both_sides() {
+    assert_both_fail(
+        "fn f(n, m, p) { (n.valence ** 40).to_float() }",
+        "f",
+        "exponential overflow",
+    );
+    assert_both_fail(
+        "fn f(n, m, p) { (2 ** (n.valence - 20)).to_float() }",
+        "f",
+        "negative power",
+    );
+    assert_both_fail(
+        "fn f(n, m, p) { (n.area * 1e30).to_int().to_float() }",
+        "f",
+        "to_int",
+    );
+    assert_both_fail(
+        "fn f(n, m, p) { sign(sqrt(-n.area)).to_float() }",
+        "f",
+        "NaN",
+    );
+}
+
+#[test]
+fn unsupported_statements_are_rejected_with_a_reason() {
+    let mut wrong = Vec::new();
+    for (defs, needle) in [
+        (
+            "fn f(n, m, p) { let x = 1.0; do { x += 1.0; } while x < 3.0; x }",
+            "`do` loops",
+        ),
+        ("fn f(n, m, p) { loop { break; } n.area }", "`loop` loops"),
+        (
+            "fn f(n, m, p) { try { n.area } catch { 0.0 } }",
+            "`try`/`catch`",
+        ),
+        (
+            "fn f(n, m, p) { if n.x > 0.0 { throw \"no\"; } n.area }",
+            "`throw`",
+        ),
+        ("fn f(n, m, p) { let x = 1.0; x }\n", ""),
+        (
+            "fn f(n, m, p) { n = 1.0; n.area }",
+            "assigning to the argument `n`",
+        ),
+        (
+            "fn f(n, m, p) { const C = 1.0; let c = if n.x > 0.0 { C } else { return 2.0; }; c }",
+            "`return` inside an expression",
+        ),
+        (
+            "fn f(n, m, p) { if n.x > 0.0 { return; } n.area }",
+            "`return` without a value",
+        ),
+        ("fn f(n, m, p) { let x = n.area; }", "ends with a statement"),
+        (
+            "fn f(n, m, p) { let x = n.area; x = 2.0 }",
+            "ends with an assignment",
+        ),
+        ("fn f(n, m, p) { let x = p; n.area }", "storing the map"),
+        ("fn f(n, m, p) { let x = 1.0; x = p; x }", "storing the map"),
+        ("fn f(n, m, p) { let x = (); n.area }", "without a value"),
+        ("fn f(n, m, p) { { } }", "empty"),
+        ("fn f(n, m, p) { }", "empty"),
+        ("fn f(n, m, p) { n.area ?? 1.0 }", "`??`"),
+        ("fn f(n, m, p) { let s = `x${n.area}`; n.area }", "strings"),
+        (
+            "fn f(n, m, p) { let q = #{a: 1.0}; n.area }",
+            "an object map",
+        ),
+        ("fn f(n, m, p) { let q = this; n.area }", "`this`"),
+        ("fn f(n, m, p) { n.flavour }", "no property `flavour`"),
+        ("fn f(n, m, p) { m.flavour }", "no property `flavour`"),
+        ("fn f(n, m, p) { m.edges }", "`mesh.edges`"),
+        ("fn f(n, m, p) { n.pos[3] }", "out of bounds"),
+        ("fn f(n, m, p) { n.pos[n.valence] }", "computed index"),
+        ("fn f(n, m, p) { p[n.id] }", "computed key"),
+        ("fn f(n, m, p) { n.x.flavour }", "float property `flavour`"),
+        (
+            "fn f(n, m, p) { n.valence.flavour.to_float() }",
+            "int property `flavour`",
+        ),
+        ("fn f(n, m, p) { n.x[0] }", "indexing a float"),
+        ("fn f(n, m, p) { n?.x }", "`?.`"),
+        ("fn f(n, m, p) { n.area.sqrt(2.0) }", "one argument"),
+        (
+            "fn f(n, m, p) { let x = if n.x > 0.0 { 1.0 } else { 2 }; x }",
+            "different types (a float and an int)",
+        ),
+        ("fn f(n, m, p) { (n.x > 0.0) + 1.0 }", "`+` on a bool"),
+        ("fn f(n, m, p) { (n.x & 1).to_float() }", "`&` on a float"),
+        ("fn f(n, m, p) { -(n.x > 0.0); n.area }", "the operator `-`"),
+        ("fn f(n, m, p) { is_odd(n.x); n.area }", "on a float"),
+        (
+            "fn f(n, m, p) { let g = |x| x + n.area; n.area }",
+            "closures",
+        ),
+    ] {
+        if needle.is_empty() {
+            assert_agrees(defs, "f", "#{}", true);
+            continue;
+        }
+        let r = compare(defs, "f", "#{}", true);
+        let why = get_str(&r, "reason");
+        if get_bool(&r, "lowered") || !why.contains(needle) || !why.starts_with("line ") {
+            wrong.push(format!("{defs}\n  expected {needle:?}, got: {why:?}"));
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
+}
+
+#[test]
+fn params_that_are_not_a_map_are_named() {
+    assert_rejected("fn f(n, m, p) { p.k }", "f", "2.0", "not an object map");
+    assert_rejected(
+        "fn f(n, m, p) { p.k.x }",
+        "f",
+        "#{k: 1.0}",
+        "float property `x`",
+    );
+    assert_rejected("fn f(n, m, p) { p.s }", "f", "#{s: \"a\"}", "a string");
+    assert_rejected("fn f(n, m, p) { p.s }", "f", "#{s: ()}", "()");
+}
