@@ -587,4 +587,54 @@ mod tests {
     fn columns_count_characters() {
         assert_eq!(line_col("é\néé x", 7), (2, 3));
     }
+
+    #[test]
+    fn escapes_and_non_ascii_text_decode() {
+        let v = parse("\u{feff}[\"q\\\"b\\\\s\\/f\\bx\\fy\\rz\\t é\"]").unwrap();
+        let Value::Array(items) = v.value else {
+            panic!()
+        };
+        assert_eq!(items[0].offset, 4, "offsets count the BOM's three bytes");
+        assert_eq!(
+            items[0].value,
+            Value::String("q\"b\\s/f\u{8}x\u{c}y\rz\t é".into())
+        );
+    }
+
+    #[test]
+    fn string_errors_name_the_problem() {
+        for (text, fragment, truncated) in [
+            ("[\"abc", "inside a string", true),
+            ("[\"a\\", "inside a string", true),
+            ("[\"a\\nb", "inside a string", true),
+            ("[\"a\\u12", "inside a string", true),
+            ("[\"a\\u12x4\"]", "expected a hex digit in a \\u escape, found `x`", false),
+            ("[\"a\\n\u{1}\"]", "unescaped the control character '\\u{1}' inside the string that starts at line 1", false),
+            ("[\"\\ud800\\u0041\"]", "unpaired surrogate", false),
+            ("[\"\\udc00\"]", "unpaired surrogate", false),
+        ] {
+            let e = err(text);
+            assert!(e.message.contains(fragment), "{text:?}: {e}");
+            assert_eq!(e.truncated, truncated, "{text:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn describe_and_display_read_well() {
+        let v = |t: &'static str| parse(t).unwrap().value.describe();
+        assert_eq!(v("null"), "null");
+        assert_eq!(v("[]"), "an empty array");
+        assert_eq!(v("[1]"), "an array of 1 element");
+        assert_eq!(v("[1, 2]"), "an array of 2 elements");
+        assert_eq!(v("{}"), "an object");
+        assert_eq!(v("false"), "the boolean false");
+        let long = format!("\"{}\"", "é".repeat(50));
+        let d = parse(&long).unwrap().value.describe();
+        assert_eq!(d, format!("the string \"{}...\"", "é".repeat(40)));
+        let e = err("[1,\n  }");
+        assert_eq!(e.to_string(), format!("line 2, column 3: {}", e.message));
+        assert!(e.message.contains("found `}`"), "{e}");
+        // An offset inside a multi-byte character counts from its start.
+        assert_eq!(line_col("aé", 2), (1, 2));
+    }
 }
