@@ -608,8 +608,16 @@ mod tests {
             ("[\"a\\", "inside a string", true),
             ("[\"a\\nb", "inside a string", true),
             ("[\"a\\u12", "inside a string", true),
-            ("[\"a\\u12x4\"]", "expected a hex digit in a \\u escape, found `x`", false),
-            ("[\"a\\n\u{1}\"]", "unescaped the control character '\\u{1}' inside the string that starts at line 1", false),
+            (
+                "[\"a\\u12x4\"]",
+                "expected a hex digit in a \\u escape, found `x`",
+                false,
+            ),
+            (
+                "[\"a\\n\u{1}\"]",
+                "unescaped the control character '\\u{1}' inside the string that starts at line 1",
+                false,
+            ),
             ("[\"\\ud800\\u0041\"]", "unpaired surrogate", false),
             ("[\"\\udc00\"]", "unpaired surrogate", false),
         ] {

@@ -186,3 +186,146 @@ impl Mesh {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Vec3;
+
+    /// A regular tetrahedron with outward-oriented triangles.
+    fn tetra() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let pos = vec![
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(1.0, -1.0, -1.0),
+            Vec3::new(-1.0, 1.0, -1.0),
+            Vec3::new(-1.0, -1.0, 1.0),
+        ];
+        let tris = [[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]]
+            .map(|[a, b, c]: [u32; 3]| {
+                let (pa, pb, pc) = (pos[a as usize], pos[b as usize], pos[c as usize]);
+                if (pb - pa).cross(&(pc - pa)).dot(&(pa + pb + pc)) > 0.0 {
+                    [a, b, c]
+                } else {
+                    [a, c, b]
+                }
+            })
+            .to_vec();
+        (pos, tris)
+    }
+
+    fn from_rings(pos: Vec<Vec3>, rings: Vec<Vec<u32>>) -> Result<Mesh, MeshError> {
+        let n = pos.len();
+        Mesh::from_rings(pos, rings, vec![false; n], Boundary::Closed)
+    }
+
+    fn message(r: Result<Mesh, MeshError>) -> String {
+        r.map(|_| ()).expect_err("must be rejected").to_string()
+    }
+
+    #[test]
+    fn tetrahedron_is_a_valid_closed_surface() {
+        let (pos, tris) = tetra();
+        let (rings, open) = rings_from_triangles(4, &tris).unwrap();
+        assert_eq!(open, vec![false; 4]);
+        assert!(rings.iter().all(|r| r.len() == 3));
+        let m = from_rings(pos, rings).unwrap();
+        assert_eq!(m.euler_characteristic(), 2);
+    }
+
+    #[test]
+    fn bad_triangle_lists_name_the_node() {
+        let (_, tris) = tetra();
+        let e = rings_from_triangles(3, &tris).unwrap_err();
+        assert!(e.node.is_none());
+        assert!(
+            e.message
+                .contains("refers to node 3, but there are only 3 nodes"),
+            "{e}"
+        );
+        let e = rings_from_triangles(4, &[[0, 0, 1]]).unwrap_err();
+        assert_eq!(e.node, Some(0));
+        assert!(e.message.contains("triangle 0 is degenerate"), "{e}");
+        let e = rings_from_triangles(5, &tris).unwrap_err();
+        assert_eq!(e.to_string(), "node 4: belongs to no triangle");
+        // Two tetrahedra sharing node 0 only: two closed fans around it.
+        let mut bowtie = tris.clone();
+        bowtie.extend(
+            tris.iter()
+                .map(|t| t.map(|i| if i == 0 { 0 } else { i + 3 })),
+        );
+        let e = rings_from_triangles(7, &bowtie).unwrap_err();
+        assert_eq!(e.node, Some(0));
+        assert!(e.message.contains("more than one fan"), "{e}");
+        let mut twice = tris.clone();
+        twice.push(tris[0]);
+        let e = rings_from_triangles(4, &twice).unwrap_err();
+        assert!(
+            e.message.contains("shared by more than two triangles"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn bad_rings_name_the_node_and_the_problem() {
+        let (pos, tris) = tetra();
+        let (rings, _) = rings_from_triangles(4, &tris).unwrap();
+        let with = |i: usize, ring: Vec<u32>| {
+            let mut r = rings.clone();
+            r[i] = ring;
+            from_rings(pos.clone(), r)
+        };
+        assert_eq!(
+            message(with(0, vec![1, 2])),
+            "node 0: has only 2 neighbours (at least 3 needed)"
+        );
+        let r0 = rings[0].clone();
+        assert_eq!(
+            message(with(0, vec![r0[0], r0[1], 9])),
+            "node 0: neighbour 9 does not exist (only 4 nodes)"
+        );
+        assert_eq!(
+            message(with(0, vec![r0[0], r0[1], 0])),
+            "node 0: lists itself as a neighbour"
+        );
+        assert_eq!(
+            message(with(0, vec![r0[0], r0[1], r0[2], r0[0]])),
+            format!("node 0: lists neighbour {} twice", r0[0])
+        );
+        let reversed: Vec<u32> = r0.iter().rev().copied().collect();
+        assert!(message(with(0, reversed)).contains("is not seen with the same orientation"));
+        let mut bad = pos.clone();
+        bad[2].y = f64::NAN;
+        assert_eq!(
+            message(from_rings(bad, rings.clone())),
+            "node 2: position is not finite"
+        );
+        // A fifth node that names neighbours which do not name it back.
+        let mut p5 = pos.clone();
+        p5.push(Vec3::new(0.0, 0.0, 3.0));
+        let mut r5 = rings.clone();
+        r5.push(vec![0, 3, 1]);
+        assert_eq!(
+            message(from_rings(p5, r5)),
+            "node 4: lists 0 as a neighbour but 0 does not list 4"
+        );
+        let e = message(Mesh::from_rings(
+            pos.clone(),
+            rings.clone(),
+            vec![false; 3],
+            Boundary::Closed,
+        ));
+        assert!(
+            e.contains("4 positions but 4 neighbour rings and 3 frame flags"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn inward_oriented_surface_is_rejected() {
+        let (pos, tris) = tetra();
+        let inward: Vec<[u32; 3]> = tris.iter().map(|&[a, b, c]| [a, c, b]).collect();
+        let (rings, _) = rings_from_triangles(4, &inward).unwrap();
+        let e = message(from_rings(pos, rings));
+        assert!(e.contains("oriented inward"), "{e}");
+    }
+}
