@@ -894,3 +894,30 @@ fn energy_functions_see_the_mesh_through_their_view() {
     // 42 nodes, 120 edges, 80 triangles dominate: the terms were all there.
     assert!(f(&m, "direct") > 42.0 + 1200.0 + 8000.0);
 }
+
+/// `flip_edge` / `flip_node` report acceptance truthfully: with no energy an allowed flip is
+/// accepted and the bond is gone afterwards; a refused one leaves it. Flip modes read back.
+#[test]
+fn flip_calls_report_acceptance_and_modes_read_back() {
+    let h = Host::new("flips");
+    let m = h.map(
+        "let m = icosphere(1, icosphere_radius(1, 1.1));\n\
+         let mc = metropolis(m, helfrich(#{ kappa: 0.0 }), #{ l_min: 1.0, l_max: 1.6, flip_mode: \"edge\" });\n\
+         let j = m.node(0).neighbours[0];\n\
+         let ok = mc.flip_edge(0, j);\n\
+         let still = m.node(0).neighbours.contains(j);\n\
+         let by_node = mc.flip_node(5);\n\
+         let cpp = metropolis(m, helfrich(#{ kappa: 0.0 }), #{ l_min: 1.0, l_max: 1.6, flip_mode: \"cpp\" });\n\
+         #{ ok: ok, still: still, by_node: type_of(by_node), edge: mc.flip_mode, cpp: cpp.flip_mode }",
+    );
+    let b = |k: &str| m[k].as_bool().unwrap();
+    let s = |k: &str| m[k].clone().into_string().unwrap();
+    assert_ne!(
+        b("ok"),
+        b("still"),
+        "accepted exactly when the bond is gone"
+    );
+    assert_eq!(s("by_node"), "bool");
+    assert_eq!(s("edge"), "edge");
+    assert_eq!(s("cpp"), "cpp");
+}

@@ -289,6 +289,13 @@ fn updater_functions_refuse_impossible_requests() {
             "mc.flip_node(-3)",
             &["node -3 does not exist"],
         ),
+        ("flip_edge_not_bonded", MC, "mc.flip_edge(0, 41)", &["flip_edge", "nodes 0 and 41 are not bonded"]),
+        ("elastic_bad_k", M, "elastic_region(m, #{ nodes: [0, 1], k: -1.0 })", &["elastic_region", "-1"]),
+        ("kappa_negative_total", M, "metropolis(m, helfrich(#{ kappa: 1.0 }) + helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6 })", &["helfrich"]),
+        ("valence_window", M, "metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6, min_valence: 6, max_valence: 5 })", &["max_valence (5) must be larger than min_valence (6)"]),
+        ("l_min_zero", M, "metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 0.0, l_max: 1.6 })", &["l_min"]),
+        // Above 2000 nodes the overlap is found through the cell list.
+        ("big_mesh_overlap", "let m = icosphere(15, icosphere_radius(15, 1.0));\nlet p = m.node(2000).pos;\nm.set_position(0, [0.99 * p[0], 0.99 * p[1], 0.99 * p[2]]);\n", "metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6 })", &["metropolis: nodes 0 and 2000 are not bonded but only", "closer than l_min = 1"]),
         (
             "flip_edge_negative",
             MC,

@@ -66,11 +66,6 @@ impl<'a> Params<'a> {
         Ok(Params { func, map })
     }
 
-    /// Whether the key is present.
-    pub fn has(&self, key: &str) -> bool {
-        self.map.contains_key(key)
-    }
-
     /// A finite number (integers are accepted), if present.
     pub fn opt_f64(&self, key: &str) -> SResult<Option<f64>> {
         match self.map.get(key) {
