@@ -615,4 +615,44 @@ mod tests {
         }
         assert_eq!(equilibration_index(&[1.0, 2.0]), 0);
     }
+
+    #[test]
+    fn time_series_methods_are_the_free_functions_of_its_samples() {
+        let mut state = 7u64;
+        let v: Vec<f64> = (0..4000)
+            .map(|_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 11) as f64 / (1u64 << 53) as f64
+            })
+            .collect();
+        let ts = TimeSeries::from(v.clone());
+        assert_eq!(ts.values(), &v[..]);
+        assert_eq!(
+            ts.tau_int().to_bits(),
+            integrated_autocorrelation_time(&v).to_bits()
+        );
+        let (a, b) = (ts.block_average(), block_average(&v));
+        assert_eq!(
+            (a.mean.to_bits(), a.std_error.to_bits()),
+            (b.mean.to_bits(), b.std_error.to_bits())
+        );
+        // Uniform white noise: τ_int = ½ and the variance 1/12, within sampling error.
+        assert!((ts.tau_int() - 0.5).abs() < 0.1, "{}", ts.tau_int());
+        assert!(
+            (ts.variance() - 1.0 / 12.0).abs() < 0.005,
+            "{}",
+            ts.variance()
+        );
+        let t = autocorrelation_time(&v, 5.0);
+        assert_eq!(t.effective_samples(4000), 4000.0 / (2.0 * t.tau));
+        assert_eq!(
+            TimeSeries::from(vec![1.0, 2.0, 3.0, 4.0]).variance(),
+            5.0 / 3.0
+        );
+        assert!(TimeSeries::from(vec![1.0]).variance().is_nan());
+        assert!(TimeSeries::new().mean().is_nan());
+        assert!(autocorrelation(&[], 5).is_empty());
+    }
 }
