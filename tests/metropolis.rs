@@ -371,3 +371,131 @@ fn flip_sampling_matches_exact_enumeration() {
         "CppUncorrected unexpectedly unbiased (z = {z:.2}, energy {z_e:.2} σ)"
     );
 }
+
+/// Exact Boltzmann moments of the free node of a 3 × 3 patch under bending
+/// energy and an active bond window, by 3-D quadrature of exp(−E/kT) on a grid
+/// (midpoint rule; the energy of every grid point is computed from scratch).
+/// Returns ⟨x²+y²⟩, ⟨z²⟩, ⟨z²(x²+y²)⟩ and ⟨E⟩ relative to the flat position.
+fn quadrature_moments(
+    mesh: &Mesh,
+    c: usize,
+    energy: &Energy,
+    params: &McParams,
+    h: f64,
+    half: [f64; 3],
+) -> [f64; 4] {
+    let x0 = mesh.position(c);
+    let ring: Vec<Vec3> = mesh
+        .ring(c)
+        .iter()
+        .map(|&j| mesh.position(j as usize))
+        .collect();
+    let others: Vec<Vec3> = (0..mesh.n_nodes())
+        .filter(|&j| j != c && !mesh.ring(c).contains(&(j as u32)))
+        .map(|j| mesh.position(j))
+        .collect();
+    let mut m = Membrane::new(mesh.clone());
+    let n = half.map(|w| (w / h).round() as i64);
+    let (mut z0, mut acc) = (0.0, [0.0; 4]);
+    let mut positions: Vec<Vec3> = (0..mesh.n_nodes()).map(|j| mesh.position(j)).collect();
+    for ix in -n[0]..n[0] {
+        for iy in -n[1]..n[1] {
+            for iz in -n[2]..n[2] {
+                let d = Vec3::new(
+                    (ix as f64 + 0.5) * h,
+                    (iy as f64 + 0.5) * h,
+                    (iz as f64 + 0.5) * h,
+                );
+                let p = x0 + d;
+                let bonded_ok = ring.iter().all(|q| {
+                    let l = (p - q).norm();
+                    l >= params.l_min && l <= params.l_max
+                });
+                let core_ok = others.iter().all(|q| (p - q).norm() >= params.l_min);
+                if !(bonded_ok && core_ok) {
+                    continue;
+                }
+                positions[c] = p;
+                m.set_positions(positions.clone());
+                let e = energy.total(&m);
+                let w = (-e / params.kt).exp();
+                let r2 = d.x * d.x + d.y * d.y;
+                z0 += w;
+                acc[0] += w * r2;
+                acc[1] += w * d.z * d.z;
+                acc[2] += w * d.z * d.z * r2;
+                acc[3] += w * e;
+            }
+        }
+    }
+    acc.map(|a| a / z0)
+}
+
+/// (c) The whole node-move path — Meyer bending energy, the bond window that
+/// couples the height to the in-plane position, the hard-core check and the
+/// Metropolis rule — samples exactly exp(−E/kT): the free node of a 3 × 3
+/// patch, with κ small enough that both the curvature energy and the window
+/// shape its distribution, against a 3-D quadrature of the same model.
+///
+/// The window [0.85, 1.2] around bonds of length 1 confines the node to
+/// |r_∥| ≲ 0.15 and |z| ≤ 0.66 (where its six bonds reach 1.2); the bending
+/// energy (≈ 7κz² from the node alone, plus its neighbours' share) then cuts
+/// the height distribution well inside that. Grid step 0.004: the midpoint
+/// rule's error at the window's edge is below 0.3 % of each moment (halving the
+/// step changes them by less than that), below the sampling error of ~0.5 %.
+#[test]
+fn node_moves_sample_bending_and_bond_window_exactly() {
+    let mesh = planar_patch(3, 3, 1.0).unwrap();
+    let c = (0..mesh.n_nodes()).find(|&i| !mesh.is_frame(i)).unwrap();
+    let x0 = mesh.position(c);
+    for kappa in [0.5, 3.0] {
+        let energy = Energy {
+            kappa: Some(kappa),
+            ..Energy::default()
+        };
+        let params = McParams {
+            kt: 1.0,
+            l_min: 0.85,
+            l_max: 1.2,
+            step: 0.12,
+            seed: 11,
+            ..McParams::default()
+        };
+        let exact = quadrature_moments(&mesh, c, &energy, &params, 0.004, [0.2, 0.2, 0.7]);
+        let mut m = Membrane::new(mesh.clone());
+        let mut mc = Updater::new(&m, energy.clone(), params.clone()).unwrap();
+        for _ in 0..20_000 {
+            mc.move_node(&mut m, c).unwrap();
+        }
+        let n = 1 << 21;
+        let mut series = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        for s in 0..n {
+            mc.move_node(&mut m, c).unwrap();
+            let d = m.mesh().position(c) - x0;
+            let r2 = d.x * d.x + d.y * d.y;
+            series[0][s] = r2;
+            series[1][s] = d.z * d.z;
+            series[2][s] = d.z * d.z * r2;
+            series[3][s] = energy.total(&m);
+        }
+        let acc = mc.stats().moves.acceptance();
+        for (k, name) in ["⟨r∥²⟩", "⟨z²⟩", "⟨z²r∥²⟩", "⟨E⟩"].iter().enumerate()
+        {
+            let (mean, se) = blocked_mean(&series[k]);
+            let z = (mean - exact[k]) / se;
+            println!(
+                "κ = {kappa}: {name} sampled {mean:.6} ± {se:.6}, quadrature {:.6}, {z:+.2} σ; acceptance {acc:.3}",
+                exact[k]
+            );
+            assert!(
+                z.abs() < 4.0,
+                "κ = {kappa}: {name} = {mean} ± {se}, quadrature gives {}",
+                exact[k]
+            );
+            assert!(
+                se < 0.02 * exact[k].abs(),
+                "{name}: error {se} too large to test anything"
+            );
+        }
+    }
+}
