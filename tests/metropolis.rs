@@ -1,5 +1,6 @@
 //! The samplers draw from the Boltzmann distribution: a trapped node's ⟨Δx²⟩ = kT/k
-//! per axis, exact enumeration of flip-reachable triangulations against the sampled
+//! per axis, a node under bending energy and an active bond window against a 3-D
+//! quadrature of exp(−E/kT), exact enumeration of flip-reachable triangulations against the sampled
 //! histogram (χ² test) for the corrected flip modes, and flip validity is symmetric
 //! (a valid flip's reverse is valid), which detailed balance needs.
 
