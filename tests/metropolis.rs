@@ -470,6 +470,7 @@ fn node_moves_sample_bending_and_bond_window_exactly() {
         }
         let n = 1 << 21;
         let mut series = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        #[allow(clippy::needless_range_loop)]
         for s in 0..n {
             mc.move_node(&mut m, c).unwrap();
             let d = m.mesh().position(c) - x0;

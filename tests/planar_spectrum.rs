@@ -57,8 +57,12 @@ fn run(kappa: f64, scheme: BendingScheme) -> PlanarRun {
 /// estimator (uniform and projected-area weights agree within 2 %), the
 /// equilibration of the window (bins above q·a = 0.5 span 50–1000
 /// autocorrelation times; a 4.1·10⁵-sweep run gives 15.7 ± 0.5), the flips
-/// (none: same excess) and the move step. κ = 10 gives 6.2 ± 0.5: the deficit is
-/// 3–4 kT at both, and the other curvature schemes show it too. Details and
+/// (none: same excess) and the move step. κ = 10, 40, 80 give 7.95 ± 0.36,
+/// 34.9 ± 1.8, 64.6 ± 4.1, and the other schemes show it too. The sampler itself
+/// is exact: one node against quadrature (tests/metropolis.rs), and the whole
+/// patch reaches the frozen-lattice harmonic spectrum as κ/kT grows (high-q
+/// excess 6.4 % at κ = 20, 2.0 % at κ = 80). The deficit is a kT-scale
+/// renormalization of the bare κ by the model's anharmonic part. Details and
 /// figures: docs/apparent_kappa.md.
 #[test]
 #[ignore]

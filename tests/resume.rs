@@ -289,3 +289,58 @@ fn unsafe_kill(pid: u32, sig: i32) {
         .unwrap();
     assert!(ok.success());
 }
+
+/// A tensionless periodic patch (frame_tension: 0, one box move per sweep):
+/// the checkpoint carries the current box, and the resumed run's final mesh,
+/// box and trace equal the uninterrupted run's bytes.
+#[test]
+fn resume_with_box_moves_is_bit_identical() {
+    const BOX_SCRIPT: &str = r#"
+const SWEEPS = 300;
+let mesh = periodic_patch(8, 8, 1.3);
+let mc = metropolis(mesh, helfrich(#{ kappa: 10.0 }), #{ l_min: 1.0, l_max: 1.7, step: 0.2, seed: 5, frame_tension: 0.0, box_step: 0.005 });
+mc.run(SWEEPS, 50);
+save_egg(mesh, "final.json");
+save_trace(mc, "trace.csv");
+let b = mc.box;
+save_csv("box.csv", ["lx", "ly", "accepted"], [[b[0], b[1], mc.stats.boxes.accepted]]);
+"#;
+    let d = tmp("box");
+    let s = script_with(&d, BOX_SCRIPT);
+    let a = d.join("a");
+    let r = run(
+        &s,
+        &a,
+        &[
+            "--checkpoint-every",
+            "100",
+            "--checkpoint",
+            "ck_{sweep}.json",
+        ],
+    );
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let row = std::fs::read_to_string(a.join("box.csv")).unwrap();
+    let v: Vec<f64> = row
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|x| x.trim().parse().unwrap())
+        .collect();
+    assert!(v[2] > 10.0, "box moves accepted: {row}");
+    assert!(
+        (v[0] - 8.0 * 1.3).abs() > 1e-6,
+        "the box never moved: {row}"
+    );
+    let b = d.join("b");
+    let ck = a.join("ck_100.json");
+    let r = run(&s, &b, &["--resume", ck.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    for f in ["final.json", "trace.csv", "box.csv"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs after resume"
+        );
+    }
+}

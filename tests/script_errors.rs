@@ -384,3 +384,23 @@ fn file_functions_name_the_file_row_or_series() {
         ("cross_section_offset", M, "cross_section(m, \"c.svg\", #{ offset: \"mid\" })", &["cross_section: `offset` must be a number, got string"]),
     ]);
 }
+
+/// Frame tension (box moves) and the height spectrum: a mesh without a box
+/// is refused by name, bad values name the key.
+#[test]
+fn box_moves_and_height_spectra_name_what_is_wrong() {
+    const P: &str = "let p = periodic_patch(6, 6, 1.3);\n";
+    check(&[
+        ("tau_on_sphere", M, "metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6, frame_tension: 0.0 })", &["frame_tension: box moves need a periodic patch"]),
+        ("tau_string", P, "metropolis(p, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.7, frame_tension: \"zero\" })", &["metropolis: `frame_tension` must be a number, got string"]),
+        ("box_step_large", P, "metropolis(p, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.7, frame_tension: 0.0, box_step: 2.0 })", &["box_step must be a number in (0, 1)"]),
+        ("box_move_without_tau", P, "let mc = metropolis(p, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.7 });\nmc.box_move()", &["box move: set frame_tension"]),
+        ("box_of_sphere", MC, "mc.box", &["mc.box: only a periodic patch has a box"]),
+        ("spectrum_unknown_key", "", "height_spectrum(#{ nmax: 3 })", &["height_spectrum: unknown parameter `nmax`", "n_max"]),
+        ("spectrum_bad_n_max", "", "height_spectrum(#{ n_max: 0 })", &["height_spectrum: n_max must be 1..=64, got 0"]),
+        ("spectrum_bad_bin", "", "height_spectrum(#{ bin_width: -0.1 })", &["height_spectrum: `bin_width`"]),
+        ("spectrum_of_sphere", M, "let s = height_spectrum();\ns.add(m)", &["height_spectrum.add: needs a periodic patch"]),
+        ("spectrum_fit_early", P, "let s = height_spectrum();\ns.add(p);\ns.fit(#{ q_max: 1.0 })", &["height_spectrum.fit: needs at least 2 snapshots, has 1"]),
+        ("spectrum_fit_no_q_max", P, "let s = height_spectrum();\ns.add(p);\ns.add(p);\ns.fit(#{})", &["height_spectrum.fit: missing required parameter `q_max`"]),
+    ]);
+}

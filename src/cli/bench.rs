@@ -50,6 +50,8 @@ pub fn demo_scene(n_triang: usize, seed: u64) -> Result<DemoScene, String> {
         max_valence: None,
         hard_core: true,
         strict_self_avoidance: false,
+        frame_tension: None,
+        box_step: 0.01,
         seed,
     };
     Ok(DemoScene {

@@ -8,6 +8,7 @@
 //! the Hastings factor; the C++ flippy's protocol (shuffled nodes, random
 //! neighbour, no correction) is kept only for comparisons and the benchmark.
 
+mod barostat;
 mod params;
 mod particles;
 pub mod relax;
@@ -118,6 +119,7 @@ impl Updater {
         }
         energy.validate_for(m)?;
         energy.check_membrane(m)?;
+        barostat::check_scene(m, &energy, &params)?;
         let mut u = Updater {
             energy,
             user: None,
@@ -237,6 +239,7 @@ impl Updater {
             strict::check_mesh(m.mesh())?;
             self.strict.reset(m.mesh());
         }
+        barostat::check_scene(m, &self.energy, &s.params)?;
         self.params = s.params;
         self.rng = s.rng;
         self.stats = s.stats;
@@ -918,6 +921,9 @@ impl Updater {
         self.move_sweep_with(m, u)?;
         self.flip_sweep_with(m, u)?;
         self.particle_sweep(m);
+        if self.params.frame_tension.is_some() {
+            self.box_move_with(m, u)?;
+        }
         self.sweeps += 1;
         Ok(())
     }

@@ -22,6 +22,27 @@ pub enum BondRule {
 }
 
 impl BondRule {
+    /// Whether a bond whose squared length goes from `old2` to `new2` is
+    /// rejected under this rule, for the window [lo2, hi2] of squared lengths.
+    #[inline]
+    pub fn rejects(self, old2: f64, new2: f64, lo2: f64, hi2: f64) -> bool {
+        if new2 >= lo2 && new2 <= hi2 {
+            return false;
+        }
+        let was_inside = old2 >= lo2 && old2 <= hi2;
+        let worse = match self {
+            BondRule::Toward => {
+                if new2 < lo2 {
+                    new2 < old2
+                } else {
+                    new2 > old2
+                }
+            }
+            BondRule::Across => false,
+        };
+        worse || was_inside
+    }
+
     /// Parse a script name: "toward" or "across".
     pub fn parse(s: &str) -> Result<BondRule, String> {
         match s {
@@ -97,8 +118,21 @@ pub struct McParams {
     /// bond window; off by default: it costs a local triangle search).
     #[serde(default)]
     pub strict_self_avoidance: bool,
+    /// Frame tension τ of a periodic patch's box: with it set, every sweep ends
+    /// with one box move (in-plane scaling of the box and the nodes) sampling
+    /// exp(−(E + τ·A_p)/kT) with A_p = lx·ly the projected area; τ = 0 is the
+    /// tensionless membrane. None (default) keeps the box fixed.
+    #[serde(default)]
+    pub frame_tension: Option<f64>,
+    /// Largest |ln s| of a box move's scale factor s (default 0.01).
+    #[serde(default = "default_box_step")]
+    pub box_step: f64,
     /// RNG seed.
     pub seed: u64,
+}
+
+fn default_box_step() -> f64 {
+    0.01
 }
 
 impl Default for McParams {
@@ -115,6 +149,8 @@ impl Default for McParams {
             max_valence: None,
             hard_core: true,
             strict_self_avoidance: false,
+            frame_tension: None,
+            box_step: default_box_step(),
             seed: 1,
         }
     }
@@ -142,6 +178,17 @@ impl McParams {
             return Err(format!(
                 "step must be a positive finite number, got {}",
                 self.step
+            ));
+        }
+        if let Some(t) = self.frame_tension {
+            if !t.is_finite() {
+                return Err(format!("frame_tension must be a finite number, got {t}"));
+            }
+        }
+        if !(self.box_step.is_finite() && self.box_step > 0.0 && self.box_step < 1.0) {
+            return Err(format!(
+                "box_step must be a number in (0, 1) (the largest |ln s| of a box move), got {}",
+                self.box_step
             ));
         }
         if self.min_valence < 3 {

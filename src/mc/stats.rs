@@ -61,4 +61,7 @@ pub struct Stats {
     /// Particle moves (a core that would swallow a node counts as `wall`).
     #[serde(default)]
     pub particles: KindStats,
+    /// Box moves of the frame-tension ensemble.
+    #[serde(default)]
+    pub boxes: KindStats,
 }

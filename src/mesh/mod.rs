@@ -263,6 +263,31 @@ impl Mesh {
         }
     }
 
+    /// Scale a periodic patch's box and its nodes' in-plane coordinates by `s`
+    /// (heights unchanged): the trial state of a frame-tension box move.
+    /// Errors on a closed or framed mesh, whose extent is not a box.
+    pub fn scale_box(&mut self, s: f64) -> Result<(), String> {
+        let Boundary::Periodic { lx, ly } = self.boundary else {
+            return Err(
+                "box moves need a periodic patch (periodic_patch); this mesh has no box".into(),
+            );
+        };
+        if !(s.is_finite() && s > 0.0) {
+            return Err(format!(
+                "box scale must be a positive finite number, got {s}"
+            ));
+        }
+        self.boundary = Boundary::Periodic {
+            lx: lx * s,
+            ly: ly * s,
+        };
+        for p in &mut self.pos {
+            p.x *= s;
+            p.y *= s;
+        }
+        Ok(())
+    }
+
     /// Shortest and longest bond length.
     pub fn bond_length_range(&self) -> (f64, f64) {
         let mut lo = f64::INFINITY;

@@ -29,6 +29,8 @@ const MC_KEYS: &[&str] = &[
     "max_valence",
     "hard_core",
     "strict_self_avoidance",
+    "frame_tension",
+    "box_step",
 ];
 
 fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
@@ -61,6 +63,8 @@ fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
         max_valence: p.opt_uint("max_valence")?.map(|v| v as usize),
         hard_core: p.bool_or("hard_core", true)?,
         strict_self_avoidance: p.bool_or("strict_self_avoidance", false)?,
+        frame_tension: p.opt_f64("frame_tension")?,
+        box_step: p.positive("box_step", Some(0.01))?,
         seed: p.opt_uint("seed")?.unwrap_or(1),
     };
     if let Some(s) = ctx.opts.seed {
@@ -469,6 +473,22 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         },
     );
     engine.register_fn(
+        "box_move",
+        |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<bool> {
+            with_mc(&ctx, mc, |upd, m, u| upd.box_move_with(m, u)).map(outcome_bool)
+        },
+    );
+    engine.register_get("box", |mc: &mut McHandle| -> SResult<rhai::Array> {
+        let b = mc.read()?.mesh.borrow().mesh().boundary();
+        match b {
+            crate::mesh::Boundary::Periodic { lx, ly } => Ok(to_array(&[lx, ly])),
+            _ => err("mc.box: only a periodic patch has a box"),
+        }
+    });
+    engine.register_get("box_acceptance", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.stats().boxes.acceptance())
+    });
+    engine.register_fn(
         "flip_edge",
         |ctx: NativeCallContext, mc: &mut McHandle, i: INT, j: INT| -> SResult<bool> {
             if i < 0 || j < 0 {
@@ -564,6 +584,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             "particles".into(),
             Dynamic::from_map(kind_map(&s.particles)),
         );
+        m.insert("boxes".into(), Dynamic::from_map(kind_map(&s.boxes)));
         Ok(m)
     });
     engine.register_fn("reset_stats", |mc: &mut McHandle| -> SResult<()> {

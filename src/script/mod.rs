@@ -4,6 +4,7 @@
 
 mod api_analysis;
 pub mod api_docs;
+mod api_spectrum;
 pub mod api_mc_export {
     //! Checkpoint writing shared with the CLI.
     pub use super::api_mc::write_checkpoint;
@@ -182,6 +183,7 @@ impl ScriptHost {
         api_io::register(&mut engine, &ctx);
         api_misc::register(&mut engine, &ctx);
         api_analysis::register(&mut engine, &ctx);
+        api_spectrum::register(&mut engine);
         api_terms::register(&mut engine);
         ScriptHost { engine, ctx }
     }
