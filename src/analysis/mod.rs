@@ -1,8 +1,9 @@
 //! Analysis on plain data: statistics of time series, fluctuation spectra,
-//! exact reference shapes (spheroids, axisymmetric vesicles), self-intersection
-//! and the stability suite.
+//! exact reference shapes (spheroids, axisymmetric vesicles), self-intersection,
+//! the paper's demo scene and the stability suite.
 
 pub mod axisymmetric;
+pub mod demo;
 pub mod intersect;
 pub mod planar_run;
 pub mod quenched;

@@ -1,64 +1,13 @@
 //! `flippy bench`: the paper's demo scene run without writing files, reporting
 //! attempts per second and the final physical state as one JSON line.
 
-use crate::energy::{Constraint, Energy};
+use crate::energy::Energy;
 use crate::geometry::Membrane;
-use crate::mc::{BondRule, FlipMode, McParams, MoveShape, Updater, UserEnergy};
-use crate::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
-use std::f64::consts::PI;
+use crate::mc::{Updater, UserEnergy};
 use std::time::Instant;
 
-/// The paper's biconcave demo scene: membrane, energy and updater parameters.
-pub struct DemoScene {
-    /// The squashed sphere.
-    pub membrane: Membrane,
-    /// Native energy of the demo.
-    pub energy: Energy,
-    /// Updater parameters (C++ flip protocol).
-    pub params: McParams,
-    /// Initial radius R.
-    pub radius: f64,
-}
-
-/// Build the demo scene at `n_triang` with the paper's exact parameters.
-pub fn demo_scene(n_triang: usize, seed: u64) -> Result<DemoScene, String> {
-    let l_min = 2.0;
-    let r = icosphere_radius_for_bond(n_triang, l_min);
-    let mut membrane = Membrane::new(icosphere(n_triang, r).map_err(|e| e.to_string())?);
-    membrane.scale(Vec3::new(1.0, 1.0, 0.8));
-    let energy = Energy {
-        kappa: Some(10.0),
-        area: Some(Constraint {
-            k: 1000.0,
-            target: 4.0 * PI * r * r,
-        }),
-        volume: Some(Constraint {
-            k: 100.0,
-            target: 0.6 * 4.0 * PI * r.powi(3) / 3.0,
-        }),
-        ..Energy::default()
-    };
-    let params = McParams {
-        kt: 1.0,
-        l_min,
-        l_max: 2.0 * l_min,
-        step: l_min / 8.0,
-        move_shape: MoveShape::Cube,
-        bond_rule: BondRule::Across,
-        flip_mode: FlipMode::CppUncorrected,
-        min_valence: 4,
-        max_valence: None,
-        hard_core: true,
-        strict_self_avoidance: false,
-        seed,
-    };
-    Ok(DemoScene {
-        membrane,
-        energy,
-        params,
-        radius: r,
-    })
-}
+/// The scene the benchmark runs (defined in [`crate::analysis::demo`]).
+pub use crate::analysis::demo::{demo_scene, DemoScene};
 
 /// Result of a benchmark run.
 #[derive(Debug, Clone, serde::Serialize)]

@@ -3,6 +3,7 @@
 //! [`run`] builds and runs any of them.
 
 use super::{Case, CaseReport, Expect, Size};
+use crate::analysis::demo::{demo_energy, demo_membrane};
 use crate::analysis::spheroid::spheroid_bending_energy;
 use crate::energy::{bending_energy, BendingScheme, Constraint, Energy};
 use crate::geometry::Membrane;
@@ -22,7 +23,7 @@ enum Start {
     Jittered,
     /// Squashed to an oblate spheroid c/a = 0.25.
     Squashed,
-    /// Squashed along z by 0.8, as the demo scene.
+    /// The demo scene's squashed sphere ([`demo_membrane`]).
     Demo,
 }
 
@@ -34,7 +35,7 @@ enum Terms {
     /// Bending and a volume constraint (k = 10) toward `v` times the
     /// starting sphere's volume, so that the membrane folds and its parts meet.
     Deflated { kappa: f64, v: f64 },
-    /// The demo scene's: κ = 10, area and volume constraints.
+    /// The demo scene's ([`demo_energy`]): κ = 10, area and volume constraints.
     Demo,
 }
 
@@ -309,7 +310,7 @@ pub(super) fn run(
     seed: u64,
 ) -> Result<CaseReport, String> {
     let t0 = Instant::now();
-    let (mut m, r, exact) = start(spec.start, size, seed);
+    let (mut m, r, exact) = start(spec.start, size, seed)?;
     let energy = Energy {
         scheme,
         ..terms(spec.terms, r)
@@ -355,7 +356,11 @@ pub(super) fn run(
 
 /// The starting membrane, the sphere's radius, and for the obtuse starts
 /// the exact values of the shape.
-fn start(start: Start, size: Size, seed: u64) -> (Membrane, f64, Option<Exact>) {
+fn start(start: Start, size: Size, seed: u64) -> Result<(Membrane, f64, Option<Exact>), String> {
+    if let Start::Demo = start {
+        let (m, r) = demo_membrane(level(size), 1.0)?;
+        return Ok((m, r, None));
+    }
     let (mut mesh, r) = unit_sphere(level(size));
     let exact = match start {
         Start::Sphere | Start::Demo => None,
@@ -377,11 +382,7 @@ fn start(start: Start, size: Size, seed: u64) -> (Membrane, f64, Option<Exact>) 
             })
         }
     };
-    let mut m = Membrane::new(mesh);
-    if let Start::Demo = start {
-        m.scale(Vec3::new(1.0, 1.0, 0.8));
-    }
-    (m, r, exact)
+    Ok((Membrane::new(mesh), r, exact))
 }
 
 /// Tangential jitter of up to 0.45 bonds per axis, then back onto the
@@ -421,18 +422,7 @@ fn terms(terms: Terms, r: f64) -> Energy {
             }),
             ..Energy::default()
         },
-        Terms::Demo => Energy {
-            kappa: Some(10.0),
-            area: Some(Constraint {
-                k: 1000.0,
-                target: 4.0 * PI * r * r,
-            }),
-            volume: Some(Constraint {
-                k: 100.0,
-                target: 0.6 * 4.0 * PI * r.powi(3) / 3.0,
-            }),
-            ..Energy::default()
-        },
+        Terms::Demo => demo_energy(r),
     }
 }
 
