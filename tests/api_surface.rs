@@ -4,6 +4,8 @@
 //! setters, analysis helpers on series with known statistics, updater
 //! getters and counters, and file round trips through the library's readers.
 
+mod common;
+
 use flippy::io::csv::CsvTrace;
 use flippy::script::{RunOptions, ScriptHost};
 use rhai::{Array, Dynamic, Map, Scope};
@@ -17,10 +19,7 @@ struct Host {
 
 impl Host {
     fn new(name: &str) -> Host {
-        let dir =
-            std::env::temp_dir().join(format!("flippy-api-surface-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = common::scratch_dir("api-surface", name);
         let host = ScriptHost::new(RunOptions {
             out_dir: dir.clone(),
             quiet: true,

@@ -1,25 +1,15 @@
 //! The command line as a user meets it: REPL on piped input, error messages
 //! for typos and syntax errors, `flippy check`, `--set`, determinism.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+mod common;
 
-fn flippy() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flippy"))
-}
+use common::{flippy, scratch_dir, write_script};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::Stdio;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flippy-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn write_script(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    scratch_dir("cli", name)
 }
 
 /// Run a one-file script in its own directory; returns exit code and stderr.

@@ -7,8 +7,10 @@ use flippy::energy::{Energy, Particle, ParticleAxes};
 use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
 use flippy::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
+mod common;
+
+use common::{resume_round_trip, run_quiet as run, scratch_dir, write_script};
 use std::path::PathBuf;
-use std::process::Command;
 
 #[test]
 fn no_node_enters_a_core_and_a_mobile_particle_keeps_contact() {
@@ -88,10 +90,7 @@ fn a_node_inside_a_core_at_the_start_is_an_error_naming_it() {
 }
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flippy-particles-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    scratch_dir("particles", name)
 }
 
 const SCRIPT: &str = r#"
@@ -110,56 +109,15 @@ save_trace(mc, "trace.csv");
 print(`${mc.particles[0].center} ${mc.adhered_area(0)}`);
 "#;
 
-fn run(script: &std::path::Path, out: &std::path::Path, extra: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_flippy"))
-        .args([
-            "run",
-            script.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .args(extra)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn resume_with_a_mobile_particle_and_an_elastic_region_is_bit_identical() {
     let d = tmp("resume");
-    let s = d.join("run.rhai");
-    std::fs::write(&s, SCRIPT).unwrap();
-    let a = d.join("a");
-    let r = run(
-        &s,
-        &a,
-        &[
-            "--checkpoint-every",
-            "100",
-            "--checkpoint",
-            "ck_{sweep}.json",
-        ],
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let b = d.join("b");
-    let ck = a.join("ck_100.json");
-    let r2 = run(&s, &b, &["--resume", ck.to_str().unwrap()]);
-    assert!(
-        r2.status.success(),
-        "{}",
-        String::from_utf8_lossy(&r2.stderr)
-    );
-    for f in ["final.json", "trace.csv"] {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f} differs after resume"
-        );
-    }
+    let s = write_script(&d, "run.rhai", SCRIPT);
+    let rt = resume_round_trip(&s, &d, &["final.json", "trace.csv"]);
     // Same final particle centre and adhered area, printed by both runs.
-    assert_eq!(r.stdout, r2.stdout);
+    assert_eq!(rt.first.stdout, rt.resumed.stdout);
     // The checkpoint carries the moved centre (it is not the start).
-    let text = std::fs::read_to_string(&ck).unwrap();
+    let text = std::fs::read_to_string(&rt.checkpoint).unwrap();
     assert!(text.contains("\"particles\"") && text.contains("\"springs\""));
 }
 

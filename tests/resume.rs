@@ -2,19 +2,15 @@
 //! resume bit-identical to the uninterrupted run, SIGINT writes a final
 //! checkpoint and exits cleanly, and `kill -9` leaves the newest checkpoint intact.
 
+mod common;
+
+use common::{flippy, resume_round_trip, run_quiet as run, scratch_dir, write_script};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn flippy() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flippy"))
-}
-
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flippy-resume-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    scratch_dir("resume", name)
 }
 
 const SCRIPT: &str = r#"
@@ -35,9 +31,7 @@ fn script(dir: &Path) -> PathBuf {
 }
 
 fn script_with(dir: &Path, src: &str) -> PathBuf {
-    let p = dir.join("run.rhai");
-    std::fs::write(&p, src).unwrap();
-    p
+    write_script(dir, "run.rhai", src)
 }
 
 /// A floppy, deflated vesicle with strict self-avoidance, where the strict
@@ -55,51 +49,15 @@ let s = mc.stats;
 save_csv("strict.csv", ["moves", "flips"], [[s.moves.self_intersection, s.flips.self_intersection]]);
 "#;
 
-fn run(script: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    flippy()
-        .args([
-            "run",
-            script.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .args(extra)
-        .output()
-        .unwrap()
-}
-
 #[test]
 fn resume_from_a_periodic_checkpoint_is_bit_identical() {
     let d = tmp("periodic");
     let s = script(&d);
-    let a = d.join("a");
-    let r = run(
-        &s,
-        &a,
-        &[
-            "--checkpoint-every",
-            "100",
-            "--checkpoint",
-            "ck_{sweep}.json",
-        ],
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let rt = resume_round_trip(&s, &d, &["final.json", "trace.csv"]);
     for n in [100, 200, 300] {
         assert!(
-            a.join(format!("ck_{n}.json")).exists(),
+            rt.a.join(format!("ck_{n}.json")).exists(),
             "checkpoint at sweep {n}"
-        );
-    }
-    let b = d.join("b");
-    let ck = a.join("ck_100.json");
-    let r = run(&s, &b, &["--resume", ck.to_str().unwrap()]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    for f in ["final.json", "trace.csv"] {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f} differs after resume"
         );
     }
 }
@@ -111,19 +69,8 @@ fn resume_from_a_periodic_checkpoint_is_bit_identical() {
 fn resume_with_strict_self_avoidance_is_bit_identical() {
     let d = tmp("strict");
     let s = script_with(&d, STRICT_SCRIPT);
-    let a = d.join("a");
-    let r = run(
-        &s,
-        &a,
-        &[
-            "--checkpoint-every",
-            "100",
-            "--checkpoint",
-            "ck_{sweep}.json",
-        ],
-    );
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let counts = std::fs::read_to_string(a.join("strict.csv")).unwrap();
+    let rt = resume_round_trip(&s, &d, &["final.json", "trace.csv", "strict.csv"]);
+    let counts = std::fs::read_to_string(rt.a.join("strict.csv")).unwrap();
     let total: u64 = counts
         .lines()
         .nth(1)
@@ -132,17 +79,6 @@ fn resume_with_strict_self_avoidance_is_bit_identical() {
         .map(|x| x.trim().parse::<f64>().unwrap() as u64)
         .sum();
     assert!(total > 0, "strict mode rejected nothing: {counts}");
-    let b = d.join("b");
-    let ck = a.join("ck_100.json");
-    let r = run(&s, &b, &["--resume", ck.to_str().unwrap()]);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    for f in ["final.json", "trace.csv", "strict.csv"] {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f} differs after resume"
-        );
-    }
 }
 
 #[test]

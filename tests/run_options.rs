@@ -6,6 +6,8 @@
 //! The interrupt flag is process-wide, so everything that runs scripts here
 //! is one test (the other tests do not run scripts).
 
+mod common;
+
 use flippy::io::checkpoint::Checkpoint;
 use flippy::script::overrides::{apply_overrides, declared_consts};
 use flippy::script::{format_error, take_interrupt, RunOptions, ScriptHost, INTERRUPTED};
@@ -104,10 +106,7 @@ fn errors_show_the_line_and_a_caret() {
 }
 
 fn dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flippy-run-options-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("run-options", name)
 }
 
 fn host(out: &Path, f: impl FnOnce(&mut RunOptions)) -> ScriptHost {

@@ -3,6 +3,8 @@
 //! message that names the function and the parameter, node or value at fault
 //! (not a Rhai type error, not a panic), with the script line it happened on.
 
+mod common;
+
 use flippy::script::{RunOptions, ScriptHost};
 use std::path::PathBuf;
 
@@ -13,13 +15,7 @@ const MC: &str = "let m = icosphere(1, icosphere_radius(1, 1.1));\n\
                   let mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6 });\n";
 
 fn out_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
-        "flippy-script-errors-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    common::scratch_dir("script-errors", name)
 }
 
 /// Run `body` (after `prefix`) and return the error message, or `Err` if it ran.

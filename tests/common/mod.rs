@@ -1,0 +1,101 @@
+//! Set-up shared by the integration tests: a fresh scratch directory per
+//! test, `flippy run` of a script file, and the checkpoint round trip
+//! (periodic checkpoints, a resume from the first, the same output files).
+//!
+//! Each test file declares `mod common;` and uses the part it needs, so the
+//! rest is dead code in that file's crate.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `flippy` binary under test.
+pub fn flippy() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_flippy"))
+}
+
+/// An empty directory `flippy-{suite}-{pid}-{name}` under the system's
+/// temporary directory (emptied if a previous run left it).
+pub fn scratch_dir(suite: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flippy-{suite}-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Write `text` to `dir/name` and return the path.
+pub fn write_script(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `flippy run SCRIPT --quiet --out OUT EXTRA...`.
+pub fn run_quiet(script: &Path, out: &Path, extra: &[&str]) -> Output {
+    flippy()
+        .args([
+            "run",
+            script.to_str().unwrap(),
+            "--quiet",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// The two runs of [`resume_round_trip`].
+pub struct RoundTrip {
+    /// The uninterrupted run, into `dir/a`.
+    pub first: Output,
+    /// The run resumed from `dir/a/ck_100.json`, into `dir/b`.
+    pub resumed: Output,
+    /// Output directory of the uninterrupted run.
+    pub a: PathBuf,
+    /// The checkpoint resumed from.
+    pub checkpoint: PathBuf,
+}
+
+/// Run `script` with a checkpoint every 100 sweeps (`ck_{sweep}.json`) into
+/// `dir/a`, resume it from the one at sweep 100 into `dir/b`, and assert that
+/// both succeed and write byte-identical `files`.
+pub fn resume_round_trip(script: &Path, dir: &Path, files: &[&str]) -> RoundTrip {
+    let a = dir.join("a");
+    let first = run_quiet(
+        script,
+        &a,
+        &[
+            "--checkpoint-every",
+            "100",
+            "--checkpoint",
+            "ck_{sweep}.json",
+        ],
+    );
+    assert!(
+        first.status.success(),
+        "{}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    let b = dir.join("b");
+    let checkpoint = a.join("ck_100.json");
+    let resumed = run_quiet(script, &b, &["--resume", checkpoint.to_str().unwrap()]);
+    assert!(
+        resumed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&resumed.stderr)
+    );
+    for f in files {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs after resume"
+        );
+    }
+    RoundTrip {
+        first,
+        resumed,
+        a,
+        checkpoint,
+    }
+}
