@@ -643,6 +643,12 @@ fn check_size(width: u32, height: u32, min: u32) -> Result<(), String> {
     Ok(())
 }
 
+/// Text scale of a PNG plot: the built-in font grows in whole steps with
+/// the picture (1 up to ~525 px on the short side, at most 4).
+fn png_text_scale(width: u32, height: u32) -> f64 {
+    ((width.min(height) as f64 / 350.0).round()).clamp(1.0, 4.0)
+}
+
 struct Raster {
     w: usize,
     h: usize,
@@ -1654,7 +1660,7 @@ impl<'a> TracePlot<'a> {
                 "plot width {width} is below the minimum of 120 pixels"
             ));
         }
-        let ts = ((width.min(height) as f64 / 350.0).round()).clamp(1.0, 4.0);
+        let ts = png_text_scale(width, height);
         self.canvas(width as f64, Some(height as f64), ts)?
             .to_raster()
             .encode_png()
@@ -2309,7 +2315,7 @@ pub fn cross_section_png(
     check_size(width, height, 120)?;
     let loops = cross_section(positions, triangles, plane_normal, plane_offset)?;
     let n = normalize(plane_normal).unwrap_or([0.0, 0.0, 1.0]);
-    let ts = ((width.min(height) as f64 / 350.0).round()).clamp(1.0, 4.0);
+    let ts = png_text_scale(width, height);
     let size = (width as f64, Some(height as f64));
     section_canvas(&loops, n, plane_offset, title, size, ts)
         .to_raster()

@@ -4,8 +4,8 @@
 //! Built on the parent module's vector scene, so the same plot is written as SVG or PNG.
 
 use super::{
-    fmt_sig, series_color, text_width, Anchor, Canvas, Prim, Rgb, ADVANCE, FRAME, GREY_TEXT, GRID,
-    INK,
+    fmt_sig, png_text_scale, series_color, text_width, Anchor, Axes, Canvas, Prim, Rgb, Ticks,
+    ADVANCE, GREY_TEXT, INK,
 };
 
 /// Shape drawn at each point of a series.
@@ -85,14 +85,17 @@ pub struct LogLogPlot<'a> {
 }
 
 /// Decade (and, over short spans, 2× and 5×) ticks inside `[lo, hi]` given in log10.
-fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
+fn log_ticks(lo: f64, hi: f64) -> Ticks {
     let mults: &[f64] = if hi - lo < 2.0 {
         &[1.0, 2.0, 5.0]
     } else {
         &[1.0]
     };
     let step = ((hi - lo) / 6.0).ceil().max(1.0) as i64;
-    let mut out = Vec::new();
+    let mut t = Ticks {
+        values: Vec::new(),
+        labels: Vec::new(),
+    };
     for k in (lo.floor() as i64)..=(hi.ceil() as i64) {
         if mults.len() == 1 && k.rem_euclid(step) != 0 {
             continue;
@@ -101,11 +104,12 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
             let v = m * 10f64.powi(k as i32);
             let l = v.log10();
             if l >= lo - 1e-9 && l <= hi + 1e-9 {
-                out.push((l, fmt_sig(v, 1)));
+                t.values.push(l);
+                t.labels.push(fmt_sig(v, 1));
             }
         }
     }
-    out
+    t
 }
 
 impl LogLogPlot<'_> {
@@ -122,7 +126,7 @@ impl LogLogPlot<'_> {
                 "plot width {width} is below the minimum of 300 pixels"
             ));
         }
-        let ts = ((width.min(height) as f64 / 350.0).round()).clamp(1.0, 4.0);
+        let ts = png_text_scale(width, height);
         self.canvas(width as f64, height as f64, ts)?
             .to_raster()
             .encode_png()
@@ -188,11 +192,7 @@ impl LogLogPlot<'_> {
             + 30.0 * ts;
         let y_ticks = log_ticks(yr.0, yr.1);
         let x_ticks = log_ticks(xr.0, xr.1);
-        let y_chars = y_ticks
-            .iter()
-            .map(|t| t.1.chars().count())
-            .max()
-            .unwrap_or(1);
+        let y_chars = y_ticks.max_chars();
         let top = pad + if title.is_empty() { 0.0 } else { 1.8 * lh } + 1.6 * lh;
         let left = pad + y_chars as f64 * ch + 8.0 * ts;
         let right = pad + legend_w + 2.0 * ch;
@@ -207,8 +207,14 @@ impl LogLogPlot<'_> {
         if pw < 60.0 || ph < 40.0 {
             return Err("picture is too small for the plot and its legend; make it larger".into());
         }
-        let px = |l: f64| left + (l - xr.0) / (xr.1 - xr.0) * pw;
-        let py = |l: f64| top + ph - (l - yr.0) / (yr.1 - yr.0) * ph;
+        let ax = Axes {
+            x0: left,
+            y0: top,
+            w: pw,
+            h: ph,
+            xr,
+            yr,
+        };
 
         let mut c = Canvas::new(w, h);
         if !title.is_empty() {
@@ -217,53 +223,11 @@ impl LogLogPlot<'_> {
         if !self.y_label.is_empty() {
             c.text(left, top - 0.6 * lh, self.y_label, ts, Anchor::Start, INK);
         }
-        c.prims.push(Prim::Rect {
-            x: left,
-            y: top,
-            w: pw,
-            h: ph,
-            fill: Some([0.995, 0.995, 1.0]),
-            stroke: None,
-        });
-        let tick = 4.0 * ts;
-        for (l, label) in &x_ticks {
-            let x = super::snap(px(*l));
-            c.line((x, top), (x, top + ph), GRID, 1.0);
-            c.line((x, top + ph), (x, top + ph + tick), FRAME, 1.0);
-            c.text(
-                x,
-                top + ph + tick + 10.0 * ts,
-                label,
-                ts,
-                Anchor::Middle,
-                INK,
-            );
-        }
-        for (l, label) in &y_ticks {
-            let y = super::snap(py(*l));
-            c.line((left, y), (left + pw, y), GRID, 1.0);
-            c.line((left - tick, y), (left, y), FRAME, 1.0);
-            c.text(
-                left - tick - 2.0 * ts,
-                y + 3.5 * ts,
-                label,
-                ts,
-                Anchor::End,
-                INK,
-            );
-        }
-        c.prims.push(Prim::Rect {
-            x: super::snap(left),
-            y: super::snap(top),
-            w: pw.round(),
-            h: ph.round(),
-            fill: None,
-            stroke: Some(FRAME),
-        });
+        ax.draw(&mut c, &x_ticks, &y_ticks, true, ts);
         let r = 3.2 * ts;
         for (s, pts) in self.series.iter().zip(&logs) {
             let color: Rgb = series_color(s.color);
-            let line: Vec<(f64, f64)> = pts.iter().map(|p| (px(p.0), py(p.1))).collect();
+            let line: Vec<(f64, f64)> = pts.iter().map(|p| (ax.px(p.0), ax.py(p.1))).collect();
             if line.len() > 1 {
                 c.prims.push(Prim::Path {
                     pts: line.clone(),
@@ -323,12 +287,8 @@ mod tests {
 
     #[test]
     fn decade_ticks_and_short_spans() {
-        let t = log_ticks(-3.2, 0.1);
-        let labels: Vec<&str> = t.iter().map(|x| x.1.as_str()).collect();
-        assert_eq!(labels, ["0.001", "0.01", "0.1", "1"]);
-        let t = log_ticks(0.0, 0.8);
-        let labels: Vec<&str> = t.iter().map(|x| x.1.as_str()).collect();
-        assert_eq!(labels, ["1", "2", "5"]);
+        assert_eq!(log_ticks(-3.2, 0.1).labels, ["0.001", "0.01", "0.1", "1"]);
+        assert_eq!(log_ticks(0.0, 0.8).labels, ["1", "2", "5"]);
     }
 
     #[test]
