@@ -96,9 +96,56 @@ pub(super) struct Spec {
     every: u64,
 }
 
-/// The floppy deflated vesicle of the self-avoidance cases at `l_max`.
-const fn floppy(case: Case, name: &'static str, description: &'static str, l_max: f64) -> Spec {
-    self_avoiding(case, name, description, l_max, 0.5, 0.5)
+/// What most cases share, for the rows to override: the unit-bond sphere
+/// without energy, hard beads, l_max = 1.7, step 0.15, flips down to valence
+/// 4 in the updater's sweeps, 300 (quick) or 5000 sweeps observed every 50.
+const fn base(case: Case, name: &'static str, description: &'static str) -> Spec {
+    Spec {
+        case,
+        name,
+        description,
+        expect: Expect::Pass,
+        strict: false,
+        start: Start::Sphere,
+        terms: Terms::Bending(0.0),
+        bonds: Bonds::Unit {
+            l_max: 1.7,
+            step: 0.15,
+        },
+        valence: (4, None),
+        schedule: Schedule::Sweeps(Sweep::Full),
+        sweeps: (300, 5_000),
+        every: 50,
+    }
+}
+
+/// The obtuse-mesh cases: moves only, κ = 10 kT, a window around the start.
+const fn obtuse(case: Case, name: &'static str, description: &'static str, start: Start) -> Spec {
+    Spec {
+        start,
+        terms: Terms::Bending(10.0),
+        bonds: Bonds::Starting,
+        schedule: Schedule::Sweeps(Sweep::Moves),
+        sweeps: (100, 2000),
+        every: 20,
+        ..base(case, name, description)
+    }
+}
+
+/// The valence cases: κ = 0, strict, flip-heavy sweeps within `valence`.
+const fn valence(
+    case: Case,
+    name: &'static str,
+    description: &'static str,
+    valence: (usize, Option<usize>),
+) -> Spec {
+    Spec {
+        strict: true,
+        valence,
+        schedule: Schedule::Sweeps(Sweep::FlipHeavy),
+        sweeps: (200, 2_000),
+        ..base(case, name, description)
+    }
 }
 
 /// A deflated vesicle with hard beads at `l_max`, bending `kappa`, volume
@@ -112,63 +159,17 @@ const fn self_avoiding(
     v: f64,
 ) -> Spec {
     Spec {
-        case,
-        name,
-        description,
-        expect: Expect::Pass,
-        strict: false,
-        start: Start::Sphere,
         terms: Terms::Deflated { kappa, v },
         bonds: Bonds::Unit { l_max, step: 0.2 },
-        valence: (4, None),
-        schedule: Schedule::Sweeps(Sweep::Full),
         sweeps: (400, 10_000),
         every: 10,
+        ..base(case, name, description)
     }
 }
 
-/// The obtuse-mesh cases: moves only, κ = 10 kT, a window around the start.
-const fn obtuse(case: Case, name: &'static str, description: &'static str, start: Start) -> Spec {
-    Spec {
-        case,
-        name,
-        description,
-        expect: Expect::Pass,
-        strict: false,
-        start,
-        terms: Terms::Bending(10.0),
-        bonds: Bonds::Starting,
-        valence: (4, None),
-        schedule: Schedule::Sweeps(Sweep::Moves),
-        sweeps: (100, 2000),
-        every: 20,
-    }
-}
-
-/// The valence cases: κ = 0, strict, flip-heavy sweeps within `valence`.
-const fn valence(
-    case: Case,
-    name: &'static str,
-    description: &'static str,
-    valence: (usize, Option<usize>),
-) -> Spec {
-    Spec {
-        case,
-        name,
-        description,
-        expect: Expect::Pass,
-        strict: true,
-        start: Start::Sphere,
-        terms: Terms::Bending(0.0),
-        bonds: Bonds::Unit {
-            l_max: 1.7,
-            step: 0.15,
-        },
-        valence,
-        schedule: Schedule::Sweeps(Sweep::FlipHeavy),
-        sweeps: (200, 2_000),
-        every: 50,
-    }
+/// The floppy deflated vesicle of the self-avoidance cases at `l_max`.
+const fn floppy(case: Case, name: &'static str, description: &'static str, l_max: f64) -> Spec {
+    self_avoiding(case, name, description, l_max, 0.5, 0.5)
 }
 
 /// Every case, in the order of [`super::CASES`].
@@ -186,41 +187,32 @@ pub(super) const SPECS: &[Spec] = &[
         Start::Squashed,
     ),
     Spec {
-        case: Case::HighKt,
-        name: "high_kt",
-        description: "vesicle, κ = 0.25 kT, l_max = 1.7 l_min, flips, strict self-avoidance",
-        expect: Expect::Pass,
         strict: true,
-        start: Start::Sphere,
         terms: Terms::Bending(0.25),
-        bonds: Bonds::Unit {
-            l_max: 1.7,
-            step: 0.15,
-        },
-        valence: (4, None),
-        schedule: Schedule::Sweeps(Sweep::Full),
-        sweeps: (300, 5_000),
-        every: 50,
+        ..base(
+            Case::HighKt,
+            "high_kt",
+            "vesicle, κ = 0.25 kT, l_max = 1.7 l_min, flips, strict self-avoidance",
+        )
     },
     Spec {
-        case: Case::LongRun,
-        name: "long_run",
-        description: "demo vesicle (κ = 10, area + volume), single moves and flips, no re-sum",
-        expect: Expect::Pass,
-        strict: false,
         start: Start::Demo,
         terms: Terms::Demo,
         bonds: Bonds::Unit {
             l_max: 1.7,
             step: 0.125,
         },
-        valence: (4, None),
         schedule: Schedule::SingleUpdates {
             per_block: (50_000, 200_000),
         },
         sweeps: (4, 50),
         // Intersections on every fifth block (the costliest check).
         every: 5,
+        ..base(
+            Case::LongRun,
+            "long_run",
+            "demo vesicle (κ = 10, area + volume), single moves and flips, no re-sum",
+        )
     },
     valence(
         Case::ValenceLimit,
