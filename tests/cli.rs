@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{flippy, scratch_dir, write_script};
+use common::{flippy, run_quiet, scratch_dir, write_script};
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::Stdio;
@@ -138,16 +138,7 @@ fn same_seed_gives_identical_files_and_set_overrides_constants() {
     let s = write_script(&d, "small.rhai", SMALL_RUN);
     let run = |out: &str, extra: &[&str]| {
         let o = d.join(out);
-        let mut c = flippy();
-        c.args([
-            "run",
-            s.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            o.to_str().unwrap(),
-        ])
-        .args(extra);
-        let r = c.output().unwrap();
+        let r = run_quiet(&s, &o, extra);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         (o, String::from_utf8_lossy(&r.stdout).to_string())
     };

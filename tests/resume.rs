@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{flippy, resume_round_trip, run_quiet as run, scratch_dir, write_script};
+use common::{resume_round_trip, run_command, run_quiet as run, scratch_dir, write_script};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -125,16 +125,8 @@ fn sigint_writes_a_final_checkpoint_that_resumes_exactly() {
     assert!(r.status.success());
     // Interrupted run: wait for its first periodic checkpoint, then Ctrl-C.
     let part = d.join("part");
-    let child = flippy()
-        .args([
-            "run",
-            s.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            part.to_str().unwrap(),
-            "--set",
-            "SWEEPS=3000",
-        ])
+    let child = run_command(&s, &part)
+        .args(["--set", "SWEEPS=3000"])
         .args(["--checkpoint-every", "200"])
         .stderr(Stdio::piped())
         .spawn()
@@ -171,16 +163,8 @@ fn kill_9_leaves_the_newest_checkpoint_intact() {
     let d = tmp("kill9");
     let s = script(&d);
     let out = d.join("o");
-    let child = flippy()
-        .args([
-            "run",
-            s.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-            "--set",
-            "SWEEPS=100000",
-        ])
+    let child = run_command(&s, &out)
+        .args(["--set", "SWEEPS=100000"])
         .args(["--checkpoint-every", "10"])
         .spawn()
         .unwrap();

@@ -30,19 +30,22 @@ pub fn write_script(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
-/// `flippy run SCRIPT --quiet --out OUT EXTRA...`.
+/// The command `flippy run SCRIPT --quiet --out OUT`, to add to and start.
+pub fn run_command(script: &Path, out: &Path) -> Command {
+    let mut c = flippy();
+    c.args([
+        "run",
+        script.to_str().unwrap(),
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    c
+}
+
+/// `flippy run SCRIPT --quiet --out OUT EXTRA...`, run to its end.
 pub fn run_quiet(script: &Path, out: &Path, extra: &[&str]) -> Output {
-    flippy()
-        .args([
-            "run",
-            script.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .args(extra)
-        .output()
-        .unwrap()
+    run_command(script, out).args(extra).output().unwrap()
 }
 
 /// The two runs of [`resume_round_trip`].
