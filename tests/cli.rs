@@ -1,25 +1,15 @@
 //! The command line as a user meets it: REPL on piped input, error messages
 //! for typos and syntax errors, `flippy check`, `--set`, determinism.
 
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+mod common;
 
-fn flippy() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_flippy"))
-}
+use common::{flippy, run_quiet, scratch_dir, write_script};
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::Stdio;
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flippy-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn write_script(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
+    scratch_dir("cli", name)
 }
 
 /// Run a one-file script in its own directory; returns exit code and stderr.
@@ -148,16 +138,7 @@ fn same_seed_gives_identical_files_and_set_overrides_constants() {
     let s = write_script(&d, "small.rhai", SMALL_RUN);
     let run = |out: &str, extra: &[&str]| {
         let o = d.join(out);
-        let mut c = flippy();
-        c.args([
-            "run",
-            s.to_str().unwrap(),
-            "--quiet",
-            "--out",
-            o.to_str().unwrap(),
-        ])
-        .args(extra);
-        let r = c.output().unwrap();
+        let r = run_quiet(&s, &o, extra);
         assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
         (o, String::from_utf8_lossy(&r.stdout).to_string())
     };
