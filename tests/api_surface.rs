@@ -920,3 +920,40 @@ fn flip_calls_report_acceptance_and_modes_read_back() {
     assert_eq!(s("edge"), "edge");
     assert_eq!(s("cpp"), "cpp");
 }
+
+/// Progress reporting (plain lines, or the bar when asked for one) only reports: the run
+/// it watches ends in the bit-identical state of a quiet run.
+#[test]
+fn progress_reporting_does_not_change_the_run() {
+    let src = "let m = icosphere(2, icosphere_radius(2, 1.0));\n\
+               let mc = metropolis(m, helfrich(#{ kappa: 5.0 }), #{ l_min: 1.0, l_max: 1.6, seed: 4 });\n\
+               mc.run(60, 5, |u| 0);\n\
+               [mc.energy, mc.sweeps, m.area]";
+    let run = |quiet: bool, progress_bar: bool| -> Vec<u64> {
+        let dir = std::env::temp_dir().join(format!(
+            "flippy-api-surface-{}-progress-{quiet}-{progress_bar}",
+            std::process::id()
+        ));
+        let host = ScriptHost::new(RunOptions {
+            out_dir: dir.clone(),
+            quiet,
+            progress_bar,
+            ..RunOptions::default()
+        });
+        let out: Array = host.engine.eval(src).unwrap_or_else(|e| {
+            panic!("{}", flippy::script::describe_eval_error("p.rhai", src, &e))
+        });
+        let _ = std::fs::remove_dir_all(&dir);
+        out.iter()
+            .map(|v| {
+                v.as_float()
+                    .map(f64::to_bits)
+                    .unwrap_or_else(|_| v.as_int().unwrap() as u64)
+            })
+            .collect()
+    };
+    let quiet = run(true, false);
+    assert_eq!(quiet[1], 60, "sweeps");
+    assert_eq!(run(false, false), quiet, "plain progress lines");
+    assert_eq!(run(false, true), quiet, "progress bar");
+}
