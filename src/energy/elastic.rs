@@ -247,3 +247,67 @@ impl Elastic {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{icosphere, icosphere_radius_for_bond};
+
+    fn sphere(level: usize) -> Mesh {
+        icosphere(level, icosphere_radius_for_bond(level, 1.0)).unwrap()
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let m = sphere(1);
+        let e = Elastic::new(&m, 1.0, &[0, 42]).unwrap_err();
+        assert_eq!(
+            e,
+            "elastic region: node 42 does not exist (the mesh has 42 nodes)"
+        );
+        for k in [-1.0, f64::NAN] {
+            let e = Elastic::new(&m, k, &[0, 1]).unwrap_err();
+            assert!(e.contains("k must be a finite number ≥ 0"), "{e}");
+        }
+        // A stored region (as in a checkpoint) with an impossible rest length.
+        let r = Elastic::new(&m, 1.0, m.ring(0)).unwrap();
+        let mut json = serde_json::to_value(&r).unwrap();
+        json["springs"][0]["l0"] = serde_json::json!(-0.5);
+        let bad: Elastic = serde_json::from_value(json).unwrap();
+        let e = bad.validate().unwrap_err();
+        assert!(e.contains("has an invalid rest length -0.5"), "{e}");
+    }
+
+    #[test]
+    fn a_region_tagged_on_another_mesh_is_refused() {
+        let big = sphere(3);
+        let r = Elastic::new(&big, 1.0, &[0, 100, 150]).unwrap();
+        let e = r.check_mesh(&sphere(1)).unwrap_err();
+        assert!(
+            e.contains("node 100 does not exist (the mesh has 42 nodes)"),
+            "{e}"
+        );
+        // Same size, but one of the springs' bonds flipped away.
+        let m = sphere(1);
+        let ring: Vec<u32> = m.ring(0).to_vec();
+        let r = Elastic::new(&m, 1.0, &[0, ring[0]]).unwrap();
+        assert!(r.check_mesh(&m).is_ok());
+        let mut flipped = m.clone();
+        let t = flipped.flip_topology(0, ring[0] as usize).unwrap();
+        flipped.flip(t);
+        let e = r.check_mesh(&flipped).unwrap_err();
+        assert!(
+            e.contains(&format!("spring 0–{} is not a bond of this mesh", ring[0])),
+            "{e}"
+        );
+        // A flip that creates a bond between two tagged nodes the region has no spring for.
+        let (k, l) = (t.k as u32, t.l as u32);
+        let r = Elastic::new(&m, 1.0, &[k, l]).unwrap();
+        assert!(r.check_mesh(&m).is_ok());
+        let e = r.check_mesh(&flipped).unwrap_err();
+        assert!(
+            e.contains("has 1 bonds between tagged nodes but the region has 0 springs"),
+            "{e}"
+        );
+    }
+}
