@@ -483,3 +483,89 @@ impl Energy {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{icosphere, icosphere_radius_for_bond, periodic_patch};
+
+    fn particle(center: [f64; 3], radius: f64, shell: f64) -> Particle {
+        Particle {
+            center,
+            radius,
+            w: 1.0,
+            shell,
+            step: 0.0,
+            axes: ParticleAxes::Xyz,
+        }
+    }
+
+    #[test]
+    fn impossible_parameters_are_named() {
+        let with = |f: &dyn Fn(&mut Energy)| {
+            let mut e = Energy::new();
+            f(&mut e);
+            e.validate().unwrap_err()
+        };
+        assert_eq!(with(&|e| e.kappa = Some(-1.0)), "kappa must be ≥ 0, got -1");
+        assert_eq!(
+            with(&|e| e.kappa = Some(f64::NAN)),
+            "kappa must be a finite number, got NaN"
+        );
+        assert_eq!(
+            with(&|e| e.area = Some(Constraint {
+                k: 1.0,
+                target: 0.0
+            })),
+            "area constraint: k must be ≥ 0 and target > 0, got k = 1, target = 0"
+        );
+        assert_eq!(
+            with(&|e| e.volume = Some(Constraint {
+                k: -2.0,
+                target: 1.0
+            })),
+            "volume constraint: k must be ≥ 0 and target > 0, got k = -2, target = 1"
+        );
+        assert_eq!(
+            with(&|e| e.volume = Some(Constraint {
+                k: 1.0,
+                target: f64::INFINITY
+            })),
+            "volume constraint target must be a finite number, got inf"
+        );
+        assert_eq!(
+            with(&|e| e.tension = Some(f64::NAN)),
+            "tension sigma must be a finite number, got NaN"
+        );
+        assert_eq!(
+            with(&|e| e.pressure = Some(f64::NEG_INFINITY)),
+            "pressure must be a finite number, got -inf"
+        );
+    }
+
+    #[test]
+    fn particles_that_cannot_fit_are_named() {
+        let r = icosphere_radius_for_bond(3, 1.0);
+        let sphere = Membrane::new(icosphere(3, r).unwrap());
+        let mut e = Energy::new();
+        e.particles = vec![
+            particle([0.0, 0.0, r + 3.0], 1.0, 0.3),
+            particle([0.0, 0.0, r + 4.5], 1.0, 0.3),
+        ];
+        let msg = e.check_membrane(&sphere).unwrap_err();
+        assert!(
+            msg.starts_with("particles 0 and 1 overlap (centres 1.5000 apart, radii 1 and 1)"),
+            "{msg}"
+        );
+        // A 10 × 10 periodic patch (box 10 × 8.66): a shell 9 wide does not fit.
+        let patch = Membrane::new(periodic_patch(10, 10, 1.0).unwrap());
+        e.particles = vec![particle([0.0, 0.0, 6.0], 4.0, 0.5)];
+        let msg = e.check_membrane(&patch).unwrap_err();
+        assert!(
+            msg.starts_with("particle 0: its shell (diameter 9) does not fit the periodic box"),
+            "{msg}"
+        );
+        e.particles = vec![particle([0.0, 0.0, 6.0], 1.0, 0.5)];
+        assert!(e.check_membrane(&patch).is_ok());
+    }
+}
