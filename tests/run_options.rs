@@ -105,6 +105,31 @@ fn errors_show_the_line_and_a_caret() {
     );
 }
 
+/// Errors raised inside script functions point at the innermost line with the innermost
+/// message; an interrupt inside a function is reported by its reason. (A plain engine:
+/// no progress hook reads the process-wide interrupt flag here.)
+#[test]
+fn nested_errors_report_the_innermost_line_and_reason() {
+    use flippy::script::{describe_eval_error, termination_reason};
+    let src = "fn inner(x) {\n  x + sqrt(\"a\")\n}\nfn outer() { inner(1) }\nouter();\n";
+    let e = rhai::Engine::new().run(src).unwrap_err();
+    let msg = describe_eval_error("n.rhai", src, &e);
+    assert!(msg.starts_with("n.rhai:2:"), "{msg}");
+    assert!(msg.contains("sqrt"), "{msg}");
+    assert!(msg.contains("  x + sqrt(\"a\")"), "{msg}");
+    assert!(termination_reason(&e).is_none());
+    let src = "fn spin() { loop { } }\nspin();\n";
+    let mut engine = rhai::Engine::new();
+    engine.on_progress(|n| (n > 1000).then(|| "stopped by the test".into()));
+    let e = engine.run(src).unwrap_err();
+    assert_eq!(
+        termination_reason(&e).as_deref(),
+        Some("stopped by the test")
+    );
+    let msg = describe_eval_error("t.rhai", src, &e);
+    assert!(msg.contains("error: stopped by the test"), "{msg}");
+}
+
 fn dir(name: &str) -> PathBuf {
     common::scratch_dir("run-options", name)
 }
