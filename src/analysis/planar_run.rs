@@ -294,5 +294,74 @@ mod tests {
         assert!(!s.bins.is_empty());
         assert!(s.bins.iter().all(|b| b.mean > 0.0 && b.q > 0.0));
         assert!(s.bins.windows(2).all(|w| w[0].q < w[1].q));
+        // Uniform weights measure the same modes.
+        let u = PlanarRun {
+            weights: HeightWeights::Uniform,
+            ..run.clone()
+        }
+        .run()
+        .unwrap();
+        assert_eq!(u.bins.len(), s.bins.len());
+        assert!(u
+            .bins
+            .iter()
+            .zip(&s.bins)
+            .all(|(a, b)| a.q == b.q && a.mean > 0.0));
+        let e = PlanarRun {
+            samples: 15,
+            ..run.clone()
+        }
+        .run()
+        .unwrap_err();
+        assert_eq!(e, "planar spectrum run needs at least 16 samples, got 15");
+        let e = PlanarRun {
+            moves_per_flip: 0,
+            ..run
+        }
+        .run()
+        .unwrap_err();
+        assert!(e.contains("moves_per_flip must be at least 1"), "{e}");
+    }
+
+    /// Bins that lie exactly on `kT/(A(κq⁴ + σq²))` give back κ and σ.
+    #[test]
+    #[allow(non_snake_case)]
+    fn fit_recovers_the_helfrich_spectrum() {
+        let (kT, kappa, sigma) = (1.0, 12.0, 0.3);
+        let mut s = PlanarSpectrum {
+            lx: 20.0,
+            ly: 17.0,
+            bins: Vec::new(),
+            sweeps_per_second: 1.0,
+            move_acceptance: 0.5,
+            flip_acceptance: 0.5,
+            sweeps: 1,
+        };
+        let q1 = 2.0 * std::f64::consts::PI / 20.0;
+        s.bins = (1..=6)
+            .map(|k| {
+                let q = q1 * k as f64;
+                let mean = s.helfrich(q, kT, kappa, sigma);
+                SpectrumBin {
+                    q,
+                    mean,
+                    std_error: 0.02 * mean,
+                    modes: 4,
+                    tau_sweeps: 1.0,
+                    reliable: true,
+                }
+            })
+            .collect();
+        let q = s.bins[2].q;
+        assert_eq!(
+            s.helfrich(q, kT, kappa, sigma),
+            kT / (20.0 * 17.0 * (kappa * q.powi(4) + sigma * q * q))
+        );
+        let f = s.fit(kT, 0.5 * q1, 10.0);
+        assert_eq!(f.n_points, 6);
+        assert!((f.kappa - kappa).abs() < 1e-9 * kappa, "{f:?}");
+        assert!((f.sigma - sigma).abs() < 1e-9, "{f:?}");
+        // q_min above the first bin leaves it out.
+        assert_eq!(s.fit(kT, 1.5 * q1, 10.0).n_points, 5);
     }
 }
