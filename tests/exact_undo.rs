@@ -229,3 +229,69 @@ fn rejected_native_updates_leave_no_trace() {
 fn rejected_user_energy_updates_leave_no_trace() {
     rejected_updates_leave_no_trace(true);
 }
+
+/// A user energy that fails on any node whose position or ring differs from the
+/// membrane it was made for: it succeeds before a tentative update and fails after it.
+struct FailsOnChange {
+    pos: Vec<Vec3>,
+    rings: Vec<Vec<u32>>,
+    form: UserEnergyForm,
+}
+
+impl UserEnergy for FailsOnChange {
+    fn node_energy(&mut self, node: usize, m: &Membrane) -> Result<f64, String> {
+        if m.mesh().position(node) != self.pos[node] || m.mesh().ring(node) != self.rings[node] {
+            return Err(format!("user energy refused node {node}"));
+        }
+        Ok(0.0)
+    }
+    fn form(&self) -> UserEnergyForm {
+        self.form
+    }
+}
+
+/// A user energy that fails on the tentative state: the move or flip returns its error
+/// and the membrane is restored bit for bit.
+#[test]
+fn failing_user_energy_reverts_the_tentative_update() {
+    for form in [UserEnergyForm::PerNode, UserEnergyForm::Updated] {
+        let mut m = membrane(5);
+        let params = McParams {
+            l_min: 0.8,
+            l_max: 1.7,
+            step: 0.05,
+            ..McParams::default()
+        };
+        let energy = Energy {
+            kappa: Some(1.0),
+            ..Energy::default()
+        };
+        let mut mc = Updater::new(&m, energy, params).unwrap();
+        mc.user = Some(Box::new(FailsOnChange {
+            pos: m.mesh().positions().to_vec(),
+            rings: (0..m.n_nodes())
+                .map(|i| m.mesh().ring(i).to_vec())
+                .collect(),
+            form,
+        }));
+        let before = snapshot(&m);
+        let e = mc
+            .move_node_by(&mut m, 7, Vec3::new(0.01, 0.0, 0.0))
+            .expect_err("the move must fail");
+        assert!(e.contains("user energy refused node"), "{form:?}: {e}");
+        assert_eq!(snapshot(&m), before, "{form:?}: a failed move left a trace");
+        let mut failed = 0;
+        for i in 0..m.n_nodes() {
+            let j = m.mesh().ring(i)[0] as usize;
+            if let Err(e) = mc.flip_edge(&mut m, i, j) {
+                assert!(e.contains("user energy refused node"), "{form:?}: {e}");
+                failed += 1;
+            }
+            assert_eq!(snapshot(&m), before, "{form:?}: flip {i}–{j} left a trace");
+        }
+        assert!(
+            failed > 5,
+            "{form:?}: only {failed} flips reached the user energy"
+        );
+    }
+}
