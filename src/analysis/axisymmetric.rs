@@ -1802,6 +1802,24 @@ mod tests {
         assert!(err.contains("prolate, oblate, stomatocyte"), "{err}");
         assert_eq!("Stomatocyte".parse::<Branch>(), Ok(Branch::Stomatocyte));
         assert_eq!("polygon".parse::<Parametrization>(), Ok(POLY));
+        for p in [TA, POLY] {
+            assert_eq!(p.name().parse::<Parametrization>(), Ok(p));
+        }
+        let err = "spline".parse::<Parametrization>().unwrap_err();
+        assert_eq!(
+            err,
+            "unknown contour parametrization 'spline' (valid: tangent-angle, polygon)"
+        );
+        let err = axisymmetric_reference_with(0.6, Branch::Oblate, 7, TA).unwrap_err();
+        assert_eq!(
+            err,
+            "tangent-angle resolution must be at least 8 sine modes, got 7"
+        );
+        let err = axisymmetric_reference_with(0.6, Branch::Oblate, 15, POLY).unwrap_err();
+        assert_eq!(
+            err,
+            "polygon resolution must be at least 16 segments, got 15"
+        );
     }
 
     #[test]
