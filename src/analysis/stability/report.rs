@@ -259,3 +259,47 @@ pub fn drift(kept: &Totals, fresh: &Totals) -> f64 {
         |a: f64, b| if b.is_nan() { f64::NAN } else { a.max(b) },
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{icosphere, icosphere_radius_for_bond};
+
+    #[test]
+    fn every_failed_check_is_named_in_words() {
+        let m = Membrane::new(icosphere(2, icosphere_radius_for_bond(2, 1.0)).unwrap());
+        let clean = CaseReport::new(Case::HighKt, BendingScheme::Meyer, &m);
+        assert!(clean.failures().is_empty(), "{:?}", clean.failures());
+        let mut r = clean.clone();
+        r.non_finite = 3;
+        r.min_node_area = -1e-3;
+        r.spike = f64::NAN;
+        r.must_not_intersect = true;
+        r.intersections = 2;
+        r.first_intersection = Some(40);
+        r.drift = 1e-6;
+        r.caches_match = false;
+        r.invalid = Some("node 4: lists itself as a neighbour".into());
+        r.valence = (2, 9);
+        r.valence_allowed = (3, 8);
+        assert_eq!(
+            r.failures(),
+            [
+                "3 non-finite values",
+                "node area -1.00e-3 ≤ 0",
+                "spike |K|·l_min = NaN",
+                "self-intersection (2 pairs, first at sweep 40)",
+                "drift 1.00e-6",
+                "node caches differ from a recompute",
+                "invalid mesh: node 4: lists itself as a neighbour",
+                "valence 2..9 outside 3..8",
+            ]
+        );
+        let besides = r.failures_besides_intersection();
+        assert_eq!(besides.len(), 7);
+        assert!(besides.iter().all(|f| !f.contains("self-intersection")));
+        // Where the case allows intersections they are not a failure.
+        r.must_not_intersect = false;
+        assert_eq!(r.failures(), besides);
+    }
+}
