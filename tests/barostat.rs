@@ -255,3 +255,73 @@ fn frame_tension_needs_a_periodic_patch_and_valid_values() {
     }
     assert!(accepted > 100, "{accepted} of 2000 box moves accepted");
 }
+
+/// Particles and box moves: no node ever ends inside a core, a particle that
+/// moves in x and y is carried with the box (its in-plane centre stays at the
+/// same scaled position), and a z-only particle keeps its x and y.
+#[test]
+fn box_moves_respect_particle_cores_and_carry_mobile_particles() {
+    use flippy::energy::{Particle, ParticleAxes};
+    let mut m = Membrane::new(periodic_patch(12, 12, 1.3).unwrap());
+    let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
+        unreachable!()
+    };
+    let a = 2.0;
+    let particle = |axes, x: f64, y: f64| Particle {
+        center: [x, y, -(a + 0.3)],
+        radius: a,
+        w: 0.0,
+        shell: 0.5,
+        step: 0.05,
+        axes,
+    };
+    let energy = Energy {
+        kappa: Some(10.0),
+        particles: vec![
+            particle(ParticleAxes::Xyz, 0.3 * lx, 0.3 * ly),
+            particle(ParticleAxes::Z, 0.7 * lx, 0.7 * ly),
+        ],
+        ..Energy::default()
+    };
+    let params = McParams {
+        frame_tension: Some(0.0),
+        box_step: 0.01,
+        step: 0.2,
+        seed: 9,
+        ..McParams::default()
+    };
+    let mut mc = Updater::new(&m, energy, params).unwrap();
+    let z_only = mc.energy.particles[1].center;
+    for _ in 0..300 {
+        let before = m.mesh().boundary();
+        let c0 = mc.energy.particles[0].center;
+        let o = mc.box_move(&mut m).unwrap();
+        let (Boundary::Periodic { lx: x0, .. }, Boundary::Periodic { lx: x1, .. }) =
+            (before, m.mesh().boundary())
+        else {
+            unreachable!()
+        };
+        let c1 = mc.energy.particles[0].center;
+        let s = x1 / x0;
+        assert!(
+            (c1[0] - s * c0[0]).abs() < 1e-12 && (c1[1] - s * c0[1]).abs() < 1e-12,
+            "{o:?}: {c0:?} -> {c1:?}, scale {s}"
+        );
+        assert_eq!(c1[2], c0[2]);
+        mc.move_sweep(&mut m).unwrap();
+        for q in &mc.energy.particles {
+            assert!(
+                q.first_node_in_core(m.mesh(), &Vec3::from(q.center))
+                    .is_none(),
+                "a node entered a core"
+            );
+        }
+    }
+    let z = mc.energy.particles[1].center;
+    assert_eq!(
+        [z[0], z[1]],
+        [z_only[0], z_only[1]],
+        "the z-only particle moved in-plane"
+    );
+    assert!(mc.stats().boxes.accepted > 20, "{:?}", mc.stats().boxes);
+}

@@ -37,7 +37,7 @@
 use flippy::energy::{Energy, Particle, ParticleAxes};
 use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
-use flippy::mesh::{planar_patch, Boundary, Mesh, Vec3};
+use flippy::mesh::{periodic_patch, planar_patch, Boundary, Mesh, Vec3};
 
 const KAPPA: f64 = 20.0;
 const CORE: f64 = 5.0;
@@ -204,4 +204,98 @@ fn scan_of_the_wrapped_fraction_across_the_transition() {
     }
     eprintln!("runtime {:.0} s", start.elapsed().as_secs_f64());
     assert!(fs[3].1 > fs[0].1);
+}
+
+/// Wrapped-fraction series on a truly tensionless membrane: a periodic patch
+/// whose box is sampled at frame tension τ = 0 (box moves), so the area the
+/// particle takes comes from the box shrinking, with no frame and no arch.
+/// The particle starts under the flat membrane, touching it, and moves along z.
+fn tensionless_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<(f64, f64)> {
+    let mut m = Membrane::new(periodic_patch(NX, NY, 1.25).unwrap());
+    let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
+        unreachable!()
+    };
+    let a_eff = CORE + 0.5 * SHELL;
+    let w = 2.0 * KAPPA * w_tilde / (a_eff * a_eff);
+    let particle = Particle {
+        center: [0.5 * lx, 0.5 * ly, -a_eff],
+        radius: CORE,
+        w,
+        shell: SHELL,
+        step: 0.05,
+        axes: ParticleAxes::Z,
+    };
+    let energy = Energy {
+        kappa: Some(KAPPA),
+        particles: vec![particle],
+        ..Energy::default()
+    };
+    let params = McParams {
+        kt: 1.0,
+        l_min: 1.0,
+        l_max: 1.6,
+        step: 0.15,
+        frame_tension: Some(0.0),
+        box_step: 0.002,
+        seed,
+        ..McParams::default()
+    };
+    let mut mc = Updater::new(&m, energy, params).unwrap();
+    let mut out = Vec::new();
+    for n in 0..sweeps / every {
+        for _ in 0..every {
+            mc.sweep(&mut m).unwrap();
+        }
+        let f = mc.energy.particles[0].wrapped_fraction(&m);
+        let Boundary::Periodic { lx: bx, ly: by } = m.mesh().boundary() else {
+            unreachable!()
+        };
+        if n % 8 == 7 {
+            eprintln!(
+                "tensionless w̃ = {w_tilde}: sweep {} wrapped fraction {f:.3} (z_c = {:.2}, box {bx:.2} × {by:.2} from {lx:.2} × {ly:.2}, acceptance moves {:.3} box {:.3} particle {:.3})",
+                mc.sweeps(),
+                mc.energy.particles[0].center[2],
+                mc.stats().moves.acceptance(),
+                mc.stats().boxes.acceptance(),
+                mc.stats().particles.acceptance(),
+            );
+        }
+        out.push((f, bx * by));
+    }
+    out
+}
+
+/// The same two test points on the tensionless periodic patch (box moves at
+/// τ = 0): below w̃ = 1 the particle stays nearly unwrapped, above it mostly
+/// wrapped, with the tolerances of `wrapping_transition_sits_at_reduced_adhesion_one`.
+/// Long: `cargo test --release --test colloid_wrapping tensionless -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn wrapping_on_a_tensionless_periodic_membrane() {
+    let start = std::time::Instant::now();
+    let sweeps = 60_000;
+    let runs: Vec<_> = [0.5, 2.0]
+        .into_iter()
+        .map(|wt| std::thread::spawn(move || (wt, tensionless_series(wt, sweeps, 500, 11))))
+        .collect();
+    let mut means = Vec::new();
+    for r in runs {
+        let (wt, s) = r.join().unwrap();
+        let f: Vec<f64> = s.iter().map(|x| x.0).collect();
+        let f = late_mean(&f);
+        let a = late_mean(&s.iter().map(|x| x.1).collect::<Vec<_>>());
+        eprintln!("tensionless w̃ = {wt}: wrapped fraction over the last quarter {f:.3}, projected area {a:.1}");
+        means.push(f);
+    }
+    eprintln!("runtime {:.0} s", start.elapsed().as_secs_f64());
+    assert!(
+        means[0] < 0.25,
+        "w̃ = 0.5 should stay (nearly) unwrapped, got {:.3}",
+        means[0]
+    );
+    assert!(
+        means[1] > 0.5,
+        "w̃ = 2 should be mostly wrapped, got {:.3}",
+        means[1]
+    );
 }

@@ -13,17 +13,20 @@
 //! acceptance is min(1, (A_p′/A_p)^{N+1} · exp(−Δ(E + τA_p)/kT)).
 //! The trial state is a full copy, recomputed from scratch and checked against
 //! the bond window and the hard cores as a whole, since every bond changes.
+//! Particles that move in x and y scale with the box (their in-plane centres
+//! add two coordinates each to the Jacobian); fixed or z-only ones stay put,
+//! and no node may end inside any core.
 
 use super::{McParams, Outcome, Updater, UserRef};
-use crate::energy::Energy;
+use crate::energy::{Particle, ParticleAxes};
 use crate::geometry::Membrane;
-use crate::mesh::Boundary;
+use crate::mesh::{Boundary, Vec3};
 use crate::spatial::CellList;
 use rand::Rng;
 
-/// Box moves need a periodic patch and no particles (whose cores would not
-/// follow the scaled nodes); checked when an updater is made or restored.
-pub(super) fn check_scene(m: &Membrane, energy: &Energy, params: &McParams) -> Result<(), String> {
+/// Box moves need a periodic patch; checked when an updater is made or
+/// restored.
+pub(super) fn check_scene(m: &Membrane, params: &McParams) -> Result<(), String> {
     if params.frame_tension.is_none() {
         return Ok(());
     }
@@ -33,10 +36,14 @@ pub(super) fn check_scene(m: &Membrane, energy: &Energy, params: &McParams) -> R
                 .into(),
         );
     }
-    if !energy.particles.is_empty() {
-        return Err("frame_tension: box moves do not support particles (their cores would not follow the scaled nodes)".into());
-    }
     Ok(())
+}
+
+/// Whether a box move carries particle `q` along: a particle that moves in
+/// x and y is part of the configuration and scales with the box; a fixed or
+/// z-only particle's x, y are parameters of the scene and stay put.
+fn scales_with_box(q: &Particle) -> bool {
+    q.mobile() && q.axes == ParticleAxes::Xyz
 }
 
 impl Updater {
@@ -51,18 +58,31 @@ impl Updater {
         let tau = self.params.frame_tension.ok_or(
             "box move: set frame_tension in the updater's parameters (0 for a tensionless membrane)",
         )?;
-        check_scene(m, &self.energy, &self.params)?;
+        check_scene(m, &self.params)?;
         let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
             unreachable!("check_scene accepts periodic patches only")
         };
         let eps = self
             .rng
             .gen_range(-self.params.box_step..self.params.box_step);
+        let s = eps.exp();
         let mut trial = m.clone();
-        trial.edit_mesh(|mesh| mesh.scale_box(eps.exp()))?;
-        let o = self.judge_box(m, &trial, tau, 2.0 * eps, lx * ly, u)?;
+        trial.edit_mesh(|mesh| mesh.scale_box(s))?;
+        let e_old = self.total_energy(m, u)?;
+        // The trial scene: particles that belong to the configuration follow.
+        let mut scene = self.energy.clone();
+        for q in scene.particles.iter_mut().filter(|q| scales_with_box(q)) {
+            q.center[0] *= s;
+            q.center[1] *= s;
+        }
+        // `self.energy` is the trial scene's until the swap back.
+        std::mem::swap(&mut self.energy, &mut scene);
+        let judged = self.judge_box(m, &trial, e_old, tau, 2.0 * eps, lx * ly, u);
+        std::mem::swap(&mut self.energy, &mut scene);
+        let o = judged?;
         self.stats.boxes.record(o);
         if o == Outcome::Accepted {
+            self.energy = scene;
             *m = trial;
             if self.params.hard_core {
                 self.cells = Some(CellList::new(m.mesh(), self.params.l_min));
@@ -74,12 +94,14 @@ impl Updater {
         Ok(o)
     }
 
-    /// The outcome of replacing `m` by `trial`, whose projected area is
-    /// e^{d_ln_a} times `area`.
+    /// The outcome of replacing `m` (total energy `e_old`) by `trial` (scene
+    /// `self.energy`), whose projected area is e^{d_ln_a} times `area`.
+    #[allow(clippy::too_many_arguments)]
     fn judge_box(
         &mut self,
         m: &Membrane,
         trial: &Membrane,
+        e_old: f64,
         tau: f64,
         d_ln_a: f64,
         area: f64,
@@ -96,7 +118,7 @@ impl Updater {
             }
         }
         if self.params.hard_core && d_ln_a < 0.0 {
-            // Only a shrinking box brings non-bonded nodes closer.
+            // Heights are unchanged: only a shrinking box brings nodes closer.
             let cells = CellList::new(mesh, self.params.l_min);
             for i in 0..mesh.n_nodes() {
                 let p = mesh.position(i);
@@ -106,11 +128,28 @@ impl Updater {
                 }
             }
         }
-        let e_old = self.total_energy(m, u)?;
+        let particles = &self.energy.particles;
+        if particles
+            .iter()
+            .any(|q| q.first_node_in_core(mesh, &Vec3::from(q.center)).is_some())
+        {
+            return Ok(Outcome::Wall);
+        }
+        let overlap = particles.iter().enumerate().any(|(k, q)| {
+            particles[k + 1..].iter().any(|q2| {
+                let d = mesh.min_image(Vec3::from(q2.center) - Vec3::from(q.center));
+                d.norm() < q.radius + q2.radius
+            })
+        });
+        if overlap {
+            return Ok(Outcome::HardCore);
+        }
+        let carried = particles.iter().filter(|q| scales_with_box(q)).count();
         let e_new = self.total_energy(trial, u)?;
-        let n = mesh.n_nodes() as f64;
+        let n = (mesh.n_nodes() + carried) as f64;
         let kt = self.params.kt;
-        // −ΔF/kT of the move: energy, frame work and the (N+1) ln A_p measure.
+        // −ΔF/kT of the move: energy, frame work and the (N+1) ln A_p measure
+        // (N counting the particles that scale with the box).
         let work = tau * area * (d_ln_a.exp() - 1.0);
         let de = e_new - e_old + work - kt * (n + 1.0) * d_ln_a;
         Ok(if self.metropolis(de, 1.0) {

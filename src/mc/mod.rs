@@ -119,7 +119,7 @@ impl Updater {
         }
         energy.validate_for(m)?;
         energy.check_membrane(m)?;
-        barostat::check_scene(m, &energy, &params)?;
+        barostat::check_scene(m, &params)?;
         let mut u = Updater {
             energy,
             user: None,
@@ -239,7 +239,7 @@ impl Updater {
             strict::check_mesh(m.mesh())?;
             self.strict.reset(m.mesh());
         }
-        barostat::check_scene(m, &self.energy, &s.params)?;
+        barostat::check_scene(m, &s.params)?;
         self.params = s.params;
         self.rng = s.rng;
         self.stats = s.stats;
