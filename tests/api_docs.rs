@@ -29,3 +29,15 @@ fn every_registered_function_is_documented() {
         "registered but not in api_docs::API: {missing:?}"
     );
 }
+
+/// docs/api.md is the reference `flippy api` prints, kept current: regenerate
+/// it with `cargo run --release -- api > docs/api.md`.
+#[test]
+fn docs_api_md_is_the_current_reference() {
+    let on_disk =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/api.md")).unwrap();
+    assert!(
+        on_disk.contains(&api_docs::markdown()),
+        "docs/api.md is out of date: run `cargo run --release -- api > docs/api.md`"
+    );
+}
