@@ -273,7 +273,10 @@ fn tensionless_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<(
 #[ignore]
 fn wrapping_on_a_tensionless_periodic_membrane() {
     let start = std::time::Instant::now();
-    let sweeps = 60_000;
+    let sweeps: u64 = std::env::var("WRAP_SWEEPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(150_000);
     let runs: Vec<_> = [0.5, 2.0]
         .into_iter()
         .map(|wt| std::thread::spawn(move || (wt, tensionless_series(wt, sweeps, 500, 11))))
