@@ -11,7 +11,8 @@
 //! order, the caches stay bit-identical to [`node_geometry`] at every moment.
 
 use super::node::{
-    for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, Corner, CornerSum,
+    for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, triangle_pair_at, Corner,
+    CornerSum,
     NodeGeom,
 };
 use crate::mesh::{FlipRecord, FlipTopology, Mesh, Vec3};
@@ -86,12 +87,12 @@ impl<'a> NodeSlices<'a> {
 const NO_SLOT: u32 = u32::MAX;
 
 /// New state of one neighbour of a moved node: its two slots that contain
-/// the moved node, and its re-folded geometry.
+/// the moved node (their new corners are in [`MovePreview`]'s `before` and
+/// `after`), and its re-folded geometry.
 #[derive(Debug, Clone, Copy, Default)]
 struct NeighbourUpdate {
     node: u32,
     slots: [u32; 2],
-    corners: [Corner; 2],
     geom: NodeGeom,
     helf: f64,
 }
@@ -105,12 +106,33 @@ pub struct MovePreview {
     pub delta: Totals,
     node: usize,
     pos: Vec3,
+    /// Per slot k of the moved node, the new corners of triangle
+    /// (node, ring[k], ring[k + 1]): the node's own, ring[k]'s (its slot
+    /// before the node) and ring[k + 1]'s (its slot after the node). One
+    /// index per triangle, so that two triangles fill two consecutive entries.
     own: Vec<Corner>,
+    before: Vec<Corner>,
+    after: Vec<Corner>,
     n_own: usize,
     own_geom: NodeGeom,
     own_helf: f64,
     ring: Vec<NeighbourUpdate>,
     n_ring: usize,
+}
+
+/// The two new corners of the neighbour at ring index `q` of a moved node of
+/// valence `v` (from [`MovePreview`]'s `before` and `after`): its slot before
+/// the moved node (triangle q) and after it (triangle q − 1). Stale for a
+/// slot an open fan lacks.
+#[inline(always)]
+fn neighbour_corners<'a>(
+    before: &'a [Corner],
+    after: &'a [Corner],
+    q: usize,
+    v: usize,
+) -> [&'a Corner; 2] {
+    let prev = if q == 0 { v - 1 } else { q - 1 };
+    [&before[q], &after[prev]]
 }
 
 impl MovePreview {
@@ -513,58 +535,64 @@ impl Membrane {
         // valence are stale and ignored.
         if pv.ring.len() < v {
             pv.ring.resize(v, NeighbourUpdate::default());
+            for cs in [&mut pv.own, &mut pv.before, &mut pv.after] {
+                cs.resize(v, Corner::default());
+            }
         }
         pv.n_ring = v;
         // Each of i's triangles once: i's corner, and the corners of its other
         // two nodes, which are the slots of those neighbours next to i.
         let count = slot_count(mesh, i);
-        if pv.own.len() < count {
-            pv.own.resize(count, Corner::default());
-        }
         pv.n_own = count;
-        let mut s = CornerSum::default();
-        for k in 0..count {
+        let tri = |k: usize| {
             let k1 = if k + 1 == v { 0 } else { k + 1 };
             let (a, b) = (ring[k], ring[k1]);
-            // Triangle (a, b, i) is a's slot before i, (b, i, a) b's slot after
-            // i. Split borrows: k1 differs from k unless the ring has one node.
-            let (before, after) = if k1 > k {
-                let (lo, hi) = pv.ring.split_at_mut(k1);
-                (&mut lo[k].corners[0], &mut hi[0].corners[1])
-            } else {
-                let (lo, hi) = pv.ring.split_at_mut(k);
-                (&mut hi[0].corners[0], &mut lo[k1].corners[1])
+            ([i as u32, a, b], [&x, &mesh.pos[a as usize], &mesh.pos[b as usize]])
+        };
+        // Two triangles at a time (one per lane), then the odd one.
+        let pairs = count / 2;
+        let (own2, before2, after2) = (
+            pv.own[..2 * pairs].chunks_exact_mut(2),
+            pv.before[..2 * pairs].chunks_exact_mut(2),
+            pv.after[..2 * pairs].chunks_exact_mut(2),
+        );
+        for (p, ((o, b), a)) in own2.zip(before2).zip(after2).enumerate() {
+            let ((ids0, pos0), (ids1, pos1)) = (tri(2 * p), tri(2 * p + 1));
+            let ([o0, o1], [b0, b1], [a0, a1]) = (o, b, a) else {
+                unreachable!("chunks of two")
             };
-            let own = &mut pv.own[k];
-            triangle_at::<P>(
-                mesh,
-                [i as u32, a, b],
-                [&x, &mesh.pos[a as usize], &mesh.pos[b as usize]],
-                [own, before, after],
-            );
-            s.add(own);
+            triangle_pair_at::<P>(mesh, [ids0, ids1], [pos0, pos1], [[o0, b0, a0], [o1, b1, a1]]);
         }
+        if count % 2 == 1 {
+            let k = count - 1;
+            let (ids, pos) = tri(k);
+            triangle_at::<P>(mesh, ids, pos, [&mut pv.own[k], &mut pv.before[k], &mut pv.after[k]]);
+        }
+        let mut s = CornerSum::default();
+        s.add_all(&pv.own[..count]);
         pv.own_geom = s.finish(mesh.ring_closed(i));
         pv.own_helf = pv.own_geom.helfrich(self.c0[i]);
         pv.delta
             .add_change((&self.geom[i], self.helf[i]), (&pv.own_geom, pv.own_helf));
         let nodes = NodeSlices::of(self);
-        for (&j, u) in ring.iter().zip(pv.ring.iter_mut()) {
+        let (before, after) = (&pv.before[..v], &pv.after[..v]);
+        for (q, (&j, u)) in ring.iter().zip(pv.ring.iter_mut()).enumerate() {
             let j = j as usize;
-            self.neighbour_after_move(&nodes, j, i, u);
+            self.neighbour_after_move(&nodes, j, i, neighbour_corners(before, after, q, v), u);
             pv.delta
                 .add_change((&nodes.geom[j], nodes.helf[j]), (&u.geom, u.helf));
         }
     }
 
     /// Neighbour `j`'s new geometry when its neighbour `i` moves, from its
-    /// two new corners already in `u.corners` (before and after i).
+    /// two new corners `new` (before and after i).
     #[inline(always)]
     fn neighbour_after_move(
         &self,
         nodes: &NodeSlices,
         j: usize,
         i: usize,
+        new: [&Corner; 2],
         u: &mut NeighbourUpdate,
     ) {
         let rj = &nodes.rings[j];
@@ -594,9 +622,9 @@ impl Membrane {
         let mut sum = CornerSum::default();
         for (k, c) in old.iter().enumerate() {
             let c = if k == s0 {
-                &u.corners[0]
+                new[0]
             } else if k == s1 {
-                &u.corners[1]
+                new[1]
             } else {
                 c
             };
@@ -613,10 +641,11 @@ impl Membrane {
         self.corners[i].copy_from_slice(&pv.own[..pv.n_own]);
         self.geom[i] = pv.own_geom;
         self.helf[i] = pv.own_helf;
-        for u in &pv.ring[..pv.n_ring] {
+        for (q, u) in pv.ring[..pv.n_ring].iter().enumerate() {
             let n = u.node as usize;
             let cs = &mut self.corners[n];
-            for (&s, c) in u.slots.iter().zip(&u.corners) {
+            let new = neighbour_corners(&pv.before, &pv.after, q, pv.n_ring);
+            for (&s, c) in u.slots.iter().zip(new) {
                 if s != NO_SLOT {
                     cs[s as usize] = *c;
                 }
@@ -656,17 +685,11 @@ impl Membrane {
         // The two new triangles, each evaluated once for its three nodes.
         let [mut ti, mut tl1, mut tk1, mut tj, mut tk2, mut tl2] = [Corner::default(); 6];
         let pos = &mesh.pos;
-        triangle_at::<P>(
+        triangle_pair_at::<P>(
             mesh,
-            [i as u32, l as u32, k as u32],
-            [&pos[i], &pos[l], &pos[k]],
-            [&mut ti, &mut tl1, &mut tk1],
-        );
-        triangle_at::<P>(
-            mesh,
-            [j as u32, k as u32, l as u32],
-            [&pos[j], &pos[k], &pos[l]],
-            [&mut tj, &mut tk2, &mut tl2],
+            [[i as u32, l as u32, k as u32], [j as u32, k as u32, l as u32]],
+            [[&pos[i], &pos[l], &pos[k]], [&pos[j], &pos[k], &pos[l]]],
+            [[&mut ti, &mut tl1, &mut tk1], [&mut tj, &mut tk2, &mut tl2]],
         );
         // The same ring edits as `Mesh::flip`: i and j lose each other, l is
         // inserted after i in k's ring (slots (k, i, l), (k, l, j)), k after j

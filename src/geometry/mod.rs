@@ -9,6 +9,7 @@
 //! of radius R has 2H = +2/R.
 
 pub mod intersect;
+mod lanes;
 mod light;
 mod membrane;
 mod node;

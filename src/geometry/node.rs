@@ -10,6 +10,7 @@
 //! same order. (One evaluation serves the three nodes of a triangle: a move
 //! evaluates each of the moved node's triangles once, not three times.)
 
+use super::lanes::{Lane, F2};
 use crate::mesh::{Boundary, Mesh, Vec3};
 
 /// Geometric quantities attached to one node.
@@ -68,81 +69,174 @@ impl NodeGeom {
 #[repr(C, align(64))]
 pub(crate) struct Corner(pub(crate) [[f64; 2]; 4]);
 
-impl Corner {
-    #[inline(always)]
-    fn new(share: f64, cone: f64, kvec: &Vec3, cross: &Vec3) -> Corner {
-        // Stored negated: adding −k is bit for bit subtracting k.
-        Corner([
-            [share, cone],
-            [-kvec.x, -kvec.y],
-            [-kvec.z, cross.x],
-            [cross.y, cross.z],
-        ])
-    }
+/// A 3-vector of lanes (one coordinate per field, each holding one or two
+/// triangles' values).
+type V3<T> = [T; 3];
+
+#[inline(always)]
+fn sub3<T: Lane>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// `a · b` summed as nalgebra does for 3-vectors: (x + y) + z.
+#[inline(always)]
+fn dot3<T: Lane>(a: &V3<T>, b: &V3<T>) -> T {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn cross3<T: Lane>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+fn scale<T: Lane>(a: &V3<T>, s: T) -> V3<T> {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// `a s + b t`, component by component.
+#[inline(always)]
+fn combine<T: Lane>(a: &V3<T>, s: T, b: &V3<T>, t: T) -> V3<T> {
+    [a[0] * s + b[0] * t, a[1] * s + b[1] * t, a[2] * s + b[2] * t]
 }
 
 /// All three corners of the counter-clockwise triangle (u, v, w), computed
 /// once from u's frame with edge vectors `e_uv = x_v − x_u`, `e_uw = x_w − x_u`,
-/// returned in the order (u's, v's, w's). `with_cone` is false in periodic
-/// boxes, where positions are wrapped and the cone from the origin means nothing.
+/// returned in the order (u's, v's, w's) as the eight lanes of a [`Corner`].
+/// `with_cone` is false in periodic boxes, where positions are wrapped and
+/// the cone from the origin means nothing. Generic over [`Lane`] so that one
+/// source serves one triangle or two at once, with the same bits.
 #[inline(always)]
-pub(crate) fn triangle(xu: &Vec3, e_uv: &Vec3, e_uw: &Vec3, with_cone: bool) -> [Corner; 3] {
-    let e_vw = e_uw - e_uv;
-    let cross = e_uv.cross(e_uw);
-    let two_area = cross.norm();
-    let inv = 1.0 / two_area;
+fn triangle_lanes<T: Lane>(
+    xu: &V3<T>,
+    e_uv: &V3<T>,
+    e_uw: &V3<T>,
+    with_cone: bool,
+) -> [[T; 8]; 3] {
+    let e_vw = sub3(e_uw, e_uv);
+    let cross = cross3(e_uv, e_uw);
+    // |cross|: nalgebra's norm adds the squares to 0.0 first, which changes
+    // no bits of a sum of squares (it is never −0).
+    let two_area = dot3(&cross, &cross).sqrt();
+    let inv = T::splat(1.0) / two_area;
     // Cosine-like dot products of the two edges at each vertex.
-    let dot_u = e_uv.dot(e_uw);
-    let dot_v = -e_uv.dot(&e_vw);
-    let dot_w = e_uw.dot(&e_vw);
+    let dot_u = dot3(e_uv, e_uw);
+    let dot_v = -dot3(e_uv, &e_vw);
+    let dot_w = dot3(e_uw, &e_vw);
     let (cot_u, cot_v, cot_w) = (dot_u * inv, dot_v * inv, dot_w * inv);
     // Mixed area (Meyer et al. 2003): Voronoi shares for a non-obtuse
     // triangle, else half of it to the obtuse vertex and a quarter to each
     // other one, so that shares stay positive and sum to the triangle's area.
     // About half the triangles of a fluid membrane are obtuse, so both forms
-    // are computed and selected without branches (the same values as
-    // branching: only the choice is made differently).
-    let (half, quarter) = (0.25 * two_area, 0.125 * two_area);
-    let (l_uv, l_uw, l_vw) = (
-        e_uv.norm_squared(),
-        e_uw.norm_squared(),
-        e_vw.norm_squared(),
-    );
+    // are computed and selected without branches.
+    let (half, quarter) = (T::splat(0.25) * two_area, T::splat(0.125) * two_area);
+    let (l_uv, l_uw, l_vw) = (dot3(e_uv, e_uv), dot3(e_uw, e_uw), dot3(&e_vw, &e_vw));
+    let eighth = T::splat(0.125);
     let voronoi = [
-        0.125 * (cot_v * l_uw + cot_w * l_uv),
-        0.125 * (cot_u * l_vw + cot_w * l_uv),
-        0.125 * (cot_u * l_vw + cot_v * l_uw),
+        eighth * (cot_v * l_uw + cot_w * l_uv),
+        eighth * (cot_u * l_vw + cot_w * l_uv),
+        eighth * (cot_u * l_vw + cot_v * l_uw),
     ];
-    // Which form applies, as a table row: the first obtuse vertex in the
-    // order u, v, w (0–2), or none (3), found as the lowest set bit. NaN
-    // compares false, as with branches: a degenerate triangle takes the
-    // Voronoi form. (Float selects or an if-chain compile to branches or a
-    // jump table; this stays branch-free.)
-    let (ou, ov, ow) = (dot_u < 0.0, dot_v < 0.0, dot_w < 0.0);
-    let row = ((ou as u32) | (ov as u32) << 1 | (ow as u32) << 2 | 8).trailing_zeros() as usize;
-    let forms = [
-        [half, quarter, quarter],
-        [quarter, half, quarter],
-        [quarter, quarter, half],
-        voronoi,
-    ];
-    let share = forms[row];
+    // The half share goes to the first obtuse vertex in the order u, v, w
+    // (a degenerate triangle may have more than one; NaN compares false,
+    // so it takes the Voronoi form); any obtuse vertex gives the others a
+    // quarter.
+    let ou = dot_u.is_negative();
+    let ov = T::and_not(dot_v.is_negative(), ou);
+    let ow = T::and_not(T::and_not(dot_w.is_negative(), ou), ov);
+    let any = T::or(T::or(ou, ov), ow);
+    let first = [ou, ov, ow];
+    let share: [T; 3] =
+        std::array::from_fn(|k| T::select(first[k], half, T::select(any, quarter, voronoi[k])));
     // The triangle's cone from the origin, (1/3) A_T (x_T · n̂_T), shared in
     // proportion to the mixed-area parts (stored times 3).
-    let height = if with_cone { xu.dot(&cross) * inv } else { 0.0 };
-    // Each edge is weighted by the cotangent of the angle opposite it.
-    let kvec = [
-        e_uv * cot_w + e_uw * cot_v,
-        e_vw * cot_u - e_uv * cot_w,
-        -(e_uw * cot_v + e_vw * cot_u),
-    ];
-    std::array::from_fn(|k| Corner::new(share[k], share[k] * height, &kvec[k], &cross))
+    let height = if with_cone {
+        dot3(xu, &cross) * inv
+    } else {
+        T::splat(0.0)
+    };
+    // Each edge is weighted by the cotangent of the angle opposite it
+    // (stored negated: adding −k is bit for bit subtracting k).
+    let k_u = combine(e_uv, cot_w, e_uw, cot_v);
+    let k_v = sub3(&scale(&e_vw, cot_u), &scale(e_uv, cot_w));
+    let k_w = combine(e_uw, cot_v, &e_vw, cot_u).map(|x| -x);
+    let kvec = [k_u, k_v, k_w];
+    std::array::from_fn(|c| {
+        let (s, k) = (share[c], &kvec[c]);
+        [s, s * height, -k[0], -k[1], -k[2], cross[0], cross[1], cross[2]]
+    })
+}
+
+/// The corners of lane `lane` of a [`triangle_lanes`] result.
+#[inline(always)]
+fn corners_of<T: Lane>(t: &[[T; 8]; 3], lane: usize) -> [Corner; 3] {
+    t.map(|c| {
+        Corner([
+            T::pair(c[0], c[1], lane),
+            T::pair(c[2], c[3], lane),
+            T::pair(c[4], c[5], lane),
+            T::pair(c[6], c[7], lane),
+        ])
+    })
+}
+
+/// A triangle set up in the frame of its smallest node id `u`: the rotation
+/// `r` of the input order that starts at u, u's position and its two edges.
+struct Frame {
+    r: usize,
+    xu: Vec3,
+    e_uv: Vec3,
+    e_uw: Vec3,
+}
+
+impl Frame {
+    /// Always the frame of the smallest id, so each of the triangle's three
+    /// nodes gets the same numbers whichever ring it is read from and
+    /// whichever node moved.
+    #[inline(always)]
+    fn of<const PERIODIC: bool>(mesh: &Mesh, ids: [u32; 3], pos: [&Vec3; 3]) -> Frame {
+        // r: where the smallest id sits. Which one it is looks random to the
+        // branch predictor, so the rotation is done by indexing, not branching.
+        let (a, b, c) = (ids[0], ids[1], ids[2]);
+        let r = if a < b {
+            if a < c {
+                0
+            } else {
+                2
+            }
+        } else if b < c {
+            1
+        } else {
+            2
+        };
+        let ring = [pos[0], pos[1], pos[2], pos[0], pos[1]];
+        let (xu, xv, xw) = (ring[r], ring[r + 1], ring[r + 2]);
+        Frame {
+            r,
+            xu: *xu,
+            e_uv: edge::<PERIODIC>(mesh, xu, xv),
+            e_uw: edge::<PERIODIC>(mesh, xu, xw),
+        }
+    }
+
+    /// Store the corners (u's, v's, w's) to `out` in the input order: rotated
+    /// slot j is input slot (j + r) mod 3, each corner stored straight
+    /// through the selected reference.
+    #[inline(always)]
+    fn store(&self, corners: [Corner; 3], out: [&mut Corner; 3]) {
+        const TO: [[usize; 3]; 3] = [[0, 1, 2], [1, 2, 0], [2, 0, 1]];
+        for (c, &k) in corners.into_iter().zip(&TO[self.r]) {
+            *out[k] = c;
+        }
+    }
 }
 
 /// The corners of triangle `ids` (counter-clockwise) at positions `pos`,
-/// written to `out` in the order of `ids`. The triangle is always computed
-/// from the frame of its smallest node id, so each of its three nodes gets
-/// the same numbers whichever ring it is read from and whichever node moved.
+/// written to `out` in the order of `ids` (see [`Frame::of`]).
 #[inline(always)]
 pub(crate) fn triangle_at<const PERIODIC: bool>(
     mesh: &Mesh,
@@ -150,35 +244,34 @@ pub(crate) fn triangle_at<const PERIODIC: bool>(
     pos: [&Vec3; 3],
     out: [&mut Corner; 3],
 ) {
-    // r: where the smallest id sits. Which one it is looks random to the
-    // branch predictor, so the rotation is done by indexing, not branching.
-    let (a, b, c) = (ids[0], ids[1], ids[2]);
-    let r = if a < b {
-        if a < c {
-            0
-        } else {
-            2
-        }
-    } else if b < c {
-        1
-    } else {
-        2
-    };
-    // (u, v, w): the rotation of the input order that starts at r.
-    let ring = [pos[0], pos[1], pos[2], pos[0], pos[1]];
-    let (xu, xv, xw) = (ring[r], ring[r + 1], ring[r + 2]);
-    let t = triangle(
-        xu,
-        &edge::<PERIODIC>(mesh, xu, xv),
-        &edge::<PERIODIC>(mesh, xu, xw),
+    let f = Frame::of::<PERIODIC>(mesh, ids, pos);
+    let t = triangle_lanes::<f64>(&f.xu.into(), &f.e_uv.into(), &f.e_uw.into(), !PERIODIC);
+    f.store(corners_of(&t, 0), out);
+}
+
+/// [`triangle_at`] for two triangles at once, one per lane of an [`F2`]:
+/// the same bits as two calls, in about half the arithmetic instructions.
+#[inline(always)]
+pub(crate) fn triangle_pair_at<const PERIODIC: bool>(
+    mesh: &Mesh,
+    ids: [[u32; 3]; 2],
+    pos: [[&Vec3; 3]; 2],
+    out: [[&mut Corner; 3]; 2],
+) {
+    let f = [
+        Frame::of::<PERIODIC>(mesh, ids[0], pos[0]),
+        Frame::of::<PERIODIC>(mesh, ids[1], pos[1]),
+    ];
+    let pack = |p: &Vec3, q: &Vec3| [F2::new(p.x, q.x), F2::new(p.y, q.y), F2::new(p.z, q.z)];
+    let t = triangle_lanes::<F2>(
+        &pack(&f[0].xu, &f[1].xu),
+        &pack(&f[0].e_uv, &f[1].e_uv),
+        &pack(&f[0].e_uw, &f[1].e_uw),
         !PERIODIC,
     );
-    // Rotated slot j is input slot (j + r) mod 3: each corner is stored
-    // straight through the selected reference.
-    const TO: [[usize; 3]; 3] = [[0, 1, 2], [1, 2, 0], [2, 0, 1]];
-    for (c, &k) in t.into_iter().zip(&TO[r]) {
-        *out[k] = c;
-    }
+    let [out0, out1] = out;
+    f[0].store(corners_of(&t, 0), out0);
+    f[1].store(corners_of(&t, 1), out1);
 }
 
 /// Running sum of a node's corners, folded in ring order starting from zero

@@ -1,0 +1,281 @@
+//! Lane arithmetic for the triangle kernel: the same code evaluates one
+//! triangle on `f64` or two triangles at once on [`F2`], a pair of `f64` in
+//! one SSE2 register (part of every x86-64 CPU).
+//!
+//! Bit-identity: IEEE addition, subtraction, multiplication, division and
+//! square root are correctly rounded lane by lane, negation and selects only
+//! move bits, and nothing is fused or reassociated. So each lane of a pair
+//! goes through exactly the operations of the scalar code and gets the same
+//! bits: a triangle's corners do not depend on which lane, or whether a
+//! pair, computed them. (A move of a valence-6 node evaluates six triangles;
+//! in pairs that is three passes of one instruction stream.)
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Values the triangle kernel computes with: one or two `f64` lanes.
+pub(crate) trait Lane:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// Per-lane truth values (all bits set or clear).
+    type Mask: Copy;
+    /// Every lane set to `x`.
+    fn splat(x: f64) -> Self;
+    /// Square root of each lane.
+    fn sqrt(self) -> Self;
+    /// Which lanes are `< 0` (false for NaN, as the scalar comparison).
+    fn is_negative(self) -> Self::Mask;
+    /// `a or b` lane by lane.
+    fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// `a and not b` lane by lane.
+    fn and_not(a: Self::Mask, b: Self::Mask) -> Self::Mask;
+    /// `if m { a } else { b }` lane by lane, without branches (whether a
+    /// triangle is obtuse looks random to a branch predictor).
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Lane `lane` of `a` and of `b`, as one stored pair `[a, b]`.
+    fn pair(a: Self, b: Self, lane: usize) -> [f64; 2];
+}
+
+impl Lane for f64 {
+    type Mask = u64;
+
+    #[inline(always)]
+    fn splat(x: f64) -> f64 {
+        x
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> f64 {
+        f64::sqrt(self)
+    }
+
+    #[inline(always)]
+    fn is_negative(self) -> u64 {
+        ((self < 0.0) as u64).wrapping_neg()
+    }
+
+    #[inline(always)]
+    fn or(a: u64, b: u64) -> u64 {
+        a | b
+    }
+
+    #[inline(always)]
+    fn and_not(a: u64, b: u64) -> u64 {
+        a & !b
+    }
+
+    #[inline(always)]
+    fn select(m: u64, a: f64, b: f64) -> f64 {
+        f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+    }
+
+    #[inline(always)]
+    fn pair(a: f64, b: f64, lane: usize) -> [f64; 2] {
+        debug_assert_eq!(lane, 0, "a scalar has one lane");
+        [a, b]
+    }
+}
+
+pub(crate) use pair_impl::F2;
+
+#[cfg(target_arch = "x86_64")]
+mod pair_impl {
+    use super::Lane;
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Two `f64` lanes in one SSE2 register (lane 0 is the low half).
+    #[derive(Clone, Copy)]
+    pub(crate) struct F2(__m128d);
+
+    // SAFETY (every `unsafe` block below): SSE2 is part of the x86-64
+    // baseline, so these intrinsics are always available; they read and
+    // write only their register operands.
+
+    impl F2 {
+        /// `[lane0, lane1]`.
+        #[inline(always)]
+        pub(crate) fn new(lane0: f64, lane1: f64) -> F2 {
+            F2(unsafe { _mm_set_pd(lane1, lane0) })
+        }
+    }
+
+    macro_rules! binary {
+        ($tr:ident, $f:ident, $op:ident) => {
+            impl $tr for F2 {
+                type Output = F2;
+                #[inline(always)]
+                fn $f(self, o: F2) -> F2 {
+                    F2(unsafe { $op(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binary!(Add, add, _mm_add_pd);
+    binary!(Sub, sub, _mm_sub_pd);
+    binary!(Mul, mul, _mm_mul_pd);
+    binary!(Div, div, _mm_div_pd);
+
+    impl Neg for F2 {
+        type Output = F2;
+        #[inline(always)]
+        fn neg(self) -> F2 {
+            // Flip the sign bits, as scalar negation does.
+            F2(unsafe { _mm_xor_pd(self.0, _mm_set1_pd(-0.0)) })
+        }
+    }
+
+    impl Lane for F2 {
+        type Mask = __m128d;
+
+        #[inline(always)]
+        fn splat(x: f64) -> F2 {
+            F2(unsafe { _mm_set1_pd(x) })
+        }
+
+        #[inline(always)]
+        fn sqrt(self) -> F2 {
+            F2(unsafe { _mm_sqrt_pd(self.0) })
+        }
+
+        #[inline(always)]
+        fn is_negative(self) -> __m128d {
+            // An ordered comparison: NaN lanes compare false.
+            unsafe { _mm_cmplt_pd(self.0, _mm_setzero_pd()) }
+        }
+
+        #[inline(always)]
+        fn or(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_or_pd(a, b) }
+        }
+
+        #[inline(always)]
+        fn and_not(a: __m128d, b: __m128d) -> __m128d {
+            unsafe { _mm_andnot_pd(b, a) }
+        }
+
+        #[inline(always)]
+        fn select(m: __m128d, a: F2, b: F2) -> F2 {
+            F2(unsafe { _mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)) })
+        }
+
+        #[inline(always)]
+        fn pair(a: F2, b: F2, lane: usize) -> [f64; 2] {
+            debug_assert!(lane < 2);
+            let mut out = [0.0; 2];
+            unsafe {
+                let p = if lane == 0 {
+                    _mm_unpacklo_pd(a.0, b.0)
+                } else {
+                    _mm_unpackhi_pd(a.0, b.0)
+                };
+                _mm_storeu_pd(out.as_mut_ptr(), p);
+            }
+            out
+        }
+    }
+}
+
+#[cfg(not(target_arch = "x86_64"))]
+mod pair_impl {
+    use super::Lane;
+    use std::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Two `f64` lanes, computed one after the other (no SSE2 here).
+    #[derive(Clone, Copy)]
+    pub(crate) struct F2([f64; 2]);
+
+    impl F2 {
+        /// `[lane0, lane1]`.
+        #[inline(always)]
+        pub(crate) fn new(lane0: f64, lane1: f64) -> F2 {
+            F2([lane0, lane1])
+        }
+    }
+
+    macro_rules! binary {
+        ($tr:ident, $f:ident) => {
+            impl $tr for F2 {
+                type Output = F2;
+                #[inline(always)]
+                fn $f(self, o: F2) -> F2 {
+                    F2([self.0[0].$f(o.0[0]), self.0[1].$f(o.0[1])])
+                }
+            }
+        };
+    }
+    binary!(Add, add);
+    binary!(Sub, sub);
+    binary!(Mul, mul);
+    binary!(Div, div);
+
+    impl Neg for F2 {
+        type Output = F2;
+        #[inline(always)]
+        fn neg(self) -> F2 {
+            F2([-self.0[0], -self.0[1]])
+        }
+    }
+
+    impl Lane for F2 {
+        type Mask = [u64; 2];
+
+        fn splat(x: f64) -> F2 {
+            F2([x, x])
+        }
+        fn sqrt(self) -> F2 {
+            F2([self.0[0].sqrt(), self.0[1].sqrt()])
+        }
+        fn is_negative(self) -> [u64; 2] {
+            [self.0[0].is_negative(), self.0[1].is_negative()]
+        }
+        fn or(a: [u64; 2], b: [u64; 2]) -> [u64; 2] {
+            [a[0] | b[0], a[1] | b[1]]
+        }
+        fn and_not(a: [u64; 2], b: [u64; 2]) -> [u64; 2] {
+            [a[0] & !b[0], a[1] & !b[1]]
+        }
+        fn select(m: [u64; 2], a: F2, b: F2) -> F2 {
+            F2([
+                f64::select(m[0], a.0[0], b.0[0]),
+                f64::select(m[1], a.0[1], b.0[1]),
+            ])
+        }
+        fn pair(a: F2, b: F2, lane: usize) -> [f64; 2] {
+            [a.0[lane], b.0[lane]]
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each lane of a pair gives the scalar bits, also for NaN and signed zeros.
+    #[test]
+    fn pair_lanes_match_scalar_bits() {
+        let xs = [1.5, -0.0, 0.0, -3.25, f64::NAN, 1e-310, 7.0];
+        for &a in &xs {
+            for &b in &xs {
+                let (p, q) = (F2::new(a, b), F2::new(b, a));
+                let same = |v: F2, s0: f64, s1: f64| {
+                    let [l0, _] = F2::pair(v, v, 0);
+                    let [l1, _] = F2::pair(v, v, 1);
+                    l0.to_bits() == s0.to_bits() && l1.to_bits() == s1.to_bits()
+                };
+                assert!(same(p + q, a + b, b + a));
+                assert!(same(p - q, a - b, b - a));
+                assert!(same(p * q, a * b, b * a));
+                assert!(same(p / q, a / b, b / a));
+                assert!(same(-p, -a, -b));
+                assert!(same(p.sqrt(), a.sqrt(), b.sqrt()));
+                let m = F2::is_negative(p);
+                let s = F2::select(m, q, F2::splat(2.0));
+                assert!(same(
+                    s,
+                    f64::select(a.is_negative(), b, 2.0),
+                    f64::select(b.is_negative(), a, 2.0)
+                ));
+            }
+        }
+    }
+}
