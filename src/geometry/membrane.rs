@@ -15,7 +15,7 @@ use super::node::{
     CornerSum,
     NodeGeom,
 };
-use crate::mesh::{FlipRecord, FlipTopology, Mesh, Vec3};
+use crate::mesh::{insert_small, remove_small, FlipRecord, FlipTopology, Mesh, Vec3};
 
 /// Global sums of node quantities.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -755,17 +755,19 @@ impl Membrane {
     /// Commit a previewed flip (the membrane must not have changed since the
     /// preview); returns the record that [`Mesh::unflip`] needs.
     pub fn commit_flip(&mut self, pv: &FlipPreview) -> FlipRecord {
-        let rec = self.mesh.flip(pv.topo.expect("a previewed flip"));
+        // The preview found the ring indices (nodes i, j, k, l in order).
+        let at = pv.nodes.map(|f| f.at);
+        let rec = self.mesh.flip_at(pv.topo.expect("a previewed flip"), at);
         for f in &pv.nodes {
             let cs = &mut self.corners[f.node];
             match f.edit {
                 RingEdit::Remove => {
-                    cs.remove(f.at);
+                    remove_small(cs, f.at);
                     let merged = if f.at == 0 { cs.len() - 1 } else { f.at - 1 };
                     cs[merged] = f.corners[0];
                 }
                 RingEdit::Insert => {
-                    cs.insert(f.at, f.corners[1]);
+                    insert_small(cs, f.at, f.corners[1]);
                     cs[f.at - 1] = f.corners[0];
                 }
             }

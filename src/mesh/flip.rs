@@ -64,14 +64,29 @@ impl Mesh {
     /// does not exist, valences); this only edits the rings.
     pub fn flip(&mut self, t: FlipTopology) -> FlipRecord {
         let FlipTopology { i, j, k, l } = t;
-        let at_i = self.rings[i].iter().position(|&x| x as usize == j).unwrap();
-        self.rings[i].remove(at_i);
-        let at_j = self.rings[j].iter().position(|&x| x as usize == i).unwrap();
-        self.rings[j].remove(at_j);
-        // In k's ring i is followed by j: insert l between them.
-        let at_k = insert_between(&mut self.rings[k], i as u32, l as u32);
-        // In l's ring j is followed by i: insert k between them.
-        let at_l = insert_between(&mut self.rings[l], j as u32, k as u32);
+        let find = |n: usize, x: usize| self.rings[n].iter().position(|&y| y as usize == x);
+        // In k's ring i is followed by j: l goes between them; in l's ring j
+        // is followed by i: k goes between them.
+        let at = [find(i, j), find(j, i), find(k, i), find(l, j)]
+            .map(|p| p.expect("a flip quadrilateral"));
+        self.flip_at(t, [at[0], at[1], at[2] + 1, at[3] + 1])
+    }
+
+    /// [`Mesh::flip`] with the ring indices already known: j's index in i's
+    /// ring, i's in j's, and where l and k are inserted in k's and l's rings.
+    pub(crate) fn flip_at(&mut self, t: FlipTopology, at: [usize; 4]) -> FlipRecord {
+        let FlipTopology { i, j, k, l } = t;
+        let [at_i, at_j, at_k, at_l] = at;
+        debug_assert_eq!(self.rings[i][at_i] as usize, j);
+        debug_assert_eq!(self.rings[j][at_j] as usize, i);
+        debug_assert_eq!(self.rings[k][at_k - 1] as usize, i);
+        debug_assert_eq!(self.rings[l][at_l - 1] as usize, j);
+        remove_small(&mut self.rings[i], at_i);
+        remove_small(&mut self.rings[j], at_j);
+        // After the last element of a closed ring this appends rather than
+        // inserting at 0, so the ring rotation stays as it was.
+        insert_small(&mut self.rings[k], at_k, l as u32);
+        insert_small(&mut self.rings[l], at_l, k as u32);
         FlipRecord {
             topo: t,
             at_i,
@@ -84,10 +99,10 @@ impl Mesh {
     /// Undo a flip exactly (rings back in their previous order).
     pub fn unflip(&mut self, r: &FlipRecord) {
         let FlipTopology { i, j, k, l } = r.topo;
-        self.rings[l].remove(r.at_l);
-        self.rings[k].remove(r.at_k);
-        self.rings[j].insert(r.at_j, i as u32);
-        self.rings[i].insert(r.at_i, j as u32);
+        remove_small(&mut self.rings[l], r.at_l);
+        remove_small(&mut self.rings[k], r.at_k);
+        insert_small(&mut self.rings[j], r.at_j, i as u32);
+        insert_small(&mut self.rings[i], r.at_i, j as u32);
     }
 }
 
@@ -111,12 +126,25 @@ fn prev(p: usize, v: usize) -> usize {
     }
 }
 
-/// Insert `x` right after `after` in a ring; returns the insertion index.
-fn insert_between(ring: &mut Vec<u32>, after: u32, x: u32) -> usize {
-    let p = ring.iter().position(|&y| y == after).unwrap();
-    // After the last element of a closed ring, append rather than insert at 0,
-    // so the ring rotation stays as it was.
-    let at = p + 1;
-    ring.insert(at, x);
-    at
+/// `v.insert(at, x)` for the few elements of a ring or its corner cache: an
+/// element-wise shift, where `Vec::insert` calls `memmove`, whose call cost
+/// exceeds the copy at this size (it was 2 % of the demo's time).
+#[inline(always)]
+pub(crate) fn insert_small<T: Copy>(v: &mut Vec<T>, at: usize, x: T) {
+    v.push(x);
+    let tail = &mut v[at..];
+    for k in (1..tail.len()).rev() {
+        tail[k] = tail[k - 1];
+    }
+    tail[0] = x;
+}
+
+/// `v.remove(at)` for short vectors, as [`insert_small`].
+#[inline(always)]
+pub(crate) fn remove_small<T: Copy>(v: &mut Vec<T>, at: usize) {
+    let tail = &mut v[at..];
+    for k in 1..tail.len() {
+        tail[k - 1] = tail[k];
+    }
+    v.pop();
 }

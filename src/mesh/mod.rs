@@ -14,6 +14,7 @@ mod validate;
 
 pub use builders::{icosphere, icosphere_radius_for_bond, periodic_patch, planar_patch};
 pub use flip::{FlipRecord, FlipTopology};
+pub(crate) use flip::{insert_small, remove_small};
 pub use validate::rings_from_triangles;
 
 use nalgebra::Vector3;
