@@ -14,7 +14,12 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// Values the triangle kernel computes with: one or two `f64` lanes.
 pub(crate) trait Lane:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
 {
     /// Per-lane truth values (all bits set or clear).
     type Mask: Copy;

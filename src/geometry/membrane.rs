@@ -12,10 +12,9 @@
 
 use super::node::{
     for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, triangle_pair_at, Corner,
-    CornerSum,
-    NodeGeom,
+    CornerSum, NodeGeom,
 };
-use crate::mesh::{insert_small, remove_small, FlipRecord, FlipTopology, Mesh, Vec3};
+use crate::mesh::{insert_small, remove_small, FlipRecord, FlipTopology, Mesh, Ring, Vec3};
 
 /// Global sums of node quantities.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -60,7 +59,7 @@ impl Totals {
 /// node count: one bounds check then covers every array (the compiler cannot
 /// know that separate `Vec`s have equal lengths).
 struct NodeSlices<'a> {
-    rings: &'a [Vec<u32>],
+    rings: &'a [Ring],
     frame: &'a [bool],
     corners: &'a [Vec<Corner>],
     geom: &'a [NodeGeom],
@@ -81,6 +80,19 @@ impl<'a> NodeSlices<'a> {
             c0: &m.c0[..n],
         }
     }
+}
+
+/// Hint the CPU to load the cache line at `p` into L1 (changes no value).
+#[inline(always)]
+fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch reads nothing architecturally and never faults.
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
 }
 
 /// Marks a missing slot (an open fan has no slot past its ends).
@@ -531,6 +543,11 @@ impl Membrane {
         pv.delta = Totals::default();
         let ring = &mesh.rings[i];
         let v = ring.len();
+        // The neighbours' corners are read only after the triangles are
+        // computed: start loading them now (a hint; no effect on results).
+        for &j in ring {
+            prefetch(self.corners[j as usize].as_ptr());
+        }
         // Filled in place (no push of a large struct); entries past the
         // valence are stale and ignored.
         if pv.ring.len() < v {
@@ -547,7 +564,10 @@ impl Membrane {
         let tri = |k: usize| {
             let k1 = if k + 1 == v { 0 } else { k + 1 };
             let (a, b) = (ring[k], ring[k1]);
-            ([i as u32, a, b], [&x, &mesh.pos[a as usize], &mesh.pos[b as usize]])
+            (
+                [i as u32, a, b],
+                [&x, &mesh.pos[a as usize], &mesh.pos[b as usize]],
+            )
         };
         // Two triangles at a time (one per lane), then the odd one.
         let pairs = count / 2;
@@ -561,12 +581,22 @@ impl Membrane {
             let ([o0, o1], [b0, b1], [a0, a1]) = (o, b, a) else {
                 unreachable!("chunks of two")
             };
-            triangle_pair_at::<P>(mesh, [ids0, ids1], [pos0, pos1], [[o0, b0, a0], [o1, b1, a1]]);
+            triangle_pair_at::<P>(
+                mesh,
+                [ids0, ids1],
+                [pos0, pos1],
+                [[o0, b0, a0], [o1, b1, a1]],
+            );
         }
         if count % 2 == 1 {
             let k = count - 1;
             let (ids, pos) = tri(k);
-            triangle_at::<P>(mesh, ids, pos, [&mut pv.own[k], &mut pv.before[k], &mut pv.after[k]]);
+            triangle_at::<P>(
+                mesh,
+                ids,
+                pos,
+                [&mut pv.own[k], &mut pv.before[k], &mut pv.after[k]],
+            );
         }
         let mut s = CornerSum::default();
         s.add_all(&pv.own[..count]);
@@ -687,7 +717,10 @@ impl Membrane {
         let pos = &mesh.pos;
         triangle_pair_at::<P>(
             mesh,
-            [[i as u32, l as u32, k as u32], [j as u32, k as u32, l as u32]],
+            [
+                [i as u32, l as u32, k as u32],
+                [j as u32, k as u32, l as u32],
+            ],
             [[&pos[i], &pos[l], &pos[k]], [&pos[j], &pos[k], &pos[l]]],
             [[&mut ti, &mut tl1, &mut tk1], [&mut tj, &mut tk2, &mut tl2]],
         );

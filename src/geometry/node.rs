@@ -101,7 +101,11 @@ fn scale<T: Lane>(a: &V3<T>, s: T) -> V3<T> {
 /// `a s + b t`, component by component.
 #[inline(always)]
 fn combine<T: Lane>(a: &V3<T>, s: T, b: &V3<T>, t: T) -> V3<T> {
-    [a[0] * s + b[0] * t, a[1] * s + b[1] * t, a[2] * s + b[2] * t]
+    [
+        a[0] * s + b[0] * t,
+        a[1] * s + b[1] * t,
+        a[2] * s + b[2] * t,
+    ]
 }
 
 /// All three corners of the counter-clockwise triangle (u, v, w), computed
@@ -111,12 +115,7 @@ fn combine<T: Lane>(a: &V3<T>, s: T, b: &V3<T>, t: T) -> V3<T> {
 /// the cone from the origin means nothing. Generic over [`Lane`] so that one
 /// source serves one triangle or two at once, with the same bits.
 #[inline(always)]
-fn triangle_lanes<T: Lane>(
-    xu: &V3<T>,
-    e_uv: &V3<T>,
-    e_uw: &V3<T>,
-    with_cone: bool,
-) -> [[T; 8]; 3] {
+fn triangle_lanes<T: Lane>(xu: &V3<T>, e_uv: &V3<T>, e_uw: &V3<T>, with_cone: bool) -> [[T; 8]; 3] {
     let e_vw = sub3(e_uw, e_uv);
     let cross = cross3(e_uv, e_uw);
     // |cross|: nalgebra's norm adds the squares to 0.0 first, which changes
@@ -167,7 +166,16 @@ fn triangle_lanes<T: Lane>(
     let kvec = [k_u, k_v, k_w];
     std::array::from_fn(|c| {
         let (s, k) = (share[c], &kvec[c]);
-        [s, s * height, -k[0], -k[1], -k[2], cross[0], cross[1], cross[2]]
+        [
+            s,
+            s * height,
+            -k[0],
+            -k[1],
+            -k[2],
+            cross[0],
+            cross[1],
+            cross[2],
+        ]
     })
 }
 

@@ -81,12 +81,12 @@ impl Mesh {
         debug_assert_eq!(self.rings[j][at_j] as usize, i);
         debug_assert_eq!(self.rings[k][at_k - 1] as usize, i);
         debug_assert_eq!(self.rings[l][at_l - 1] as usize, j);
-        remove_small(&mut self.rings[i], at_i);
-        remove_small(&mut self.rings[j], at_j);
+        self.rings[i].remove(at_i);
+        self.rings[j].remove(at_j);
         // After the last element of a closed ring this appends rather than
         // inserting at 0, so the ring rotation stays as it was.
-        insert_small(&mut self.rings[k], at_k, l as u32);
-        insert_small(&mut self.rings[l], at_l, k as u32);
+        self.rings[k].insert(at_k, l as u32);
+        self.rings[l].insert(at_l, k as u32);
         FlipRecord {
             topo: t,
             at_i,
@@ -99,10 +99,10 @@ impl Mesh {
     /// Undo a flip exactly (rings back in their previous order).
     pub fn unflip(&mut self, r: &FlipRecord) {
         let FlipTopology { i, j, k, l } = r.topo;
-        remove_small(&mut self.rings[l], r.at_l);
-        remove_small(&mut self.rings[k], r.at_k);
-        insert_small(&mut self.rings[j], r.at_j, i as u32);
-        insert_small(&mut self.rings[i], r.at_i, j as u32);
+        self.rings[l].remove(r.at_l);
+        self.rings[k].remove(r.at_k);
+        self.rings[j].insert(r.at_j, i as u32);
+        self.rings[i].insert(r.at_i, j as u32);
     }
 }
 
@@ -124,27 +124,4 @@ fn prev(p: usize, v: usize) -> usize {
     } else {
         p - 1
     }
-}
-
-/// `v.insert(at, x)` for the few elements of a ring or its corner cache: an
-/// element-wise shift, where `Vec::insert` calls `memmove`, whose call cost
-/// exceeds the copy at this size (it was 2 % of the demo's time).
-#[inline(always)]
-pub(crate) fn insert_small<T: Copy>(v: &mut Vec<T>, at: usize, x: T) {
-    v.push(x);
-    let tail = &mut v[at..];
-    for k in (1..tail.len()).rev() {
-        tail[k] = tail[k - 1];
-    }
-    tail[0] = x;
-}
-
-/// `v.remove(at)` for short vectors, as [`insert_small`].
-#[inline(always)]
-pub(crate) fn remove_small<T: Copy>(v: &mut Vec<T>, at: usize) {
-    let tail = &mut v[at..];
-    for k in 1..tail.len() {
-        tail[k - 1] = tail[k];
-    }
-    v.pop();
 }

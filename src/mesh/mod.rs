@@ -10,11 +10,13 @@
 
 mod builders;
 mod flip;
+mod ring;
 mod validate;
 
 pub use builders::{icosphere, icosphere_radius_for_bond, periodic_patch, planar_patch};
 pub use flip::{FlipRecord, FlipTopology};
-pub(crate) use flip::{insert_small, remove_small};
+pub(crate) use ring::Ring;
+pub(crate) use ring::{insert_small, remove_small};
 pub use validate::rings_from_triangles;
 
 use nalgebra::Vector3;
@@ -79,7 +81,7 @@ pub enum Boundary {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
     pub(crate) pos: Vec<Vec3>,
-    pub(crate) rings: Vec<Vec<u32>>,
+    pub(crate) rings: Vec<Ring>,
     pub(crate) frame: Vec<bool>,
     pub(crate) boundary: Boundary,
 }
@@ -104,7 +106,7 @@ impl Mesh {
         }
         let mesh = Mesh {
             pos,
-            rings,
+            rings: rings.iter().map(|r| Ring::from_slice(r)).collect(),
             frame,
             boundary,
         };
