@@ -14,7 +14,8 @@ use super::node::{
     for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, triangle_pair_at, Corner,
     CornerSum, NodeGeom,
 };
-use crate::mesh::{insert_small, remove_small, FlipRecord, FlipTopology, Mesh, Ring, Vec3};
+use super::slab::CornerSlab;
+use crate::mesh::{FlipRecord, FlipTopology, Mesh, Ring, Vec3};
 
 /// Global sums of node quantities.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -61,7 +62,7 @@ impl Totals {
 struct NodeSlices<'a> {
     rings: &'a [Ring],
     frame: &'a [bool],
-    corners: &'a [Vec<Corner>],
+    corners: &'a CornerSlab,
     geom: &'a [NodeGeom],
     helf: &'a [f64],
     c0: &'a [f64],
@@ -74,25 +75,12 @@ impl<'a> NodeSlices<'a> {
         NodeSlices {
             rings: &m.mesh.rings[..n],
             frame: &m.mesh.frame[..n],
-            corners: &m.corners[..n],
+            corners: &m.corners,
             geom: &m.geom[..n],
             helf: &m.helf[..n],
             c0: &m.c0[..n],
         }
     }
-}
-
-/// Hint the CPU to load the cache line at `p` into L1 (changes no value).
-#[inline(always)]
-fn prefetch<T>(p: *const T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch reads nothing architecturally and never faults.
-    unsafe {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = p;
 }
 
 /// Marks a missing slot (an open fan has no slot past its ends).
@@ -248,7 +236,7 @@ pub struct Membrane {
     helf: Vec<f64>,
     c0: Vec<f64>,
     /// Per node, the corners of its ring slots in ring order.
-    corners: Vec<Vec<Corner>>,
+    corners: CornerSlab,
     pub(super) totals: Totals,
     pub(super) generation: u64,
     /// Positions or rings changed by area/volume-only updates
@@ -261,16 +249,12 @@ impl Membrane {
     /// Wrap a mesh and compute all geometry.
     pub fn new(mesh: Mesh) -> Membrane {
         let n = mesh.n_nodes();
-        // Room for a few flips' worth of valence growth before a reallocation.
-        let corners = (0..n)
-            .map(|i| Vec::with_capacity(mesh.ring(i).len() + 3))
-            .collect();
         let mut m = Membrane {
             mesh,
             geom: vec![NodeGeom::default(); n],
             helf: vec![0.0; n],
             c0: vec![0.0; n],
-            corners,
+            corners: CornerSlab::default(),
             totals: Totals::default(),
             generation: 0,
             stale: false,
@@ -399,13 +383,15 @@ impl Membrane {
     /// Recompute every node's corners, geometry and Helfrich term.
     fn recompute_nodes(&mut self) {
         self.stale = false;
+        let mesh = &self.mesh;
+        self.corners
+            .lay_out((0..mesh.n_nodes()).map(|i| slot_count(mesh, i)));
         for i in 0..self.n_nodes() {
-            let cs = &mut self.corners[i];
-            cs.clear();
+            let mut slots = self.corners.node_mut(i).iter_mut();
             let mut s = CornerSum::default();
             for_each_corner(&self.mesh, i, None, |c| {
                 s.add(&c);
-                cs.push(c);
+                *slots.next().expect("one corner per slot") = c;
             });
             self.geom[i] = s.finish(self.mesh.ring_closed(i));
             self.helf[i] = self.geom[i].helfrich(self.c0[i]);
@@ -466,8 +452,9 @@ impl Membrane {
             let g = node_geometry(&self.mesh, i, None);
             let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
             let same_v = |a: &Vec3, b: &Vec3| (0..3).all(|k| same(a[k], b[k]));
-            let corners_same = fresh.len() == self.corners[i].len()
-                && fresh.iter().zip(&self.corners[i]).all(|(a, b)| {
+            let cached = self.corners.node(i);
+            let corners_same = fresh.len() == cached.len()
+                && fresh.iter().zip(cached).all(|(a, b)| {
                     a.0.iter()
                         .flatten()
                         .zip(b.0.iter().flatten())
@@ -497,7 +484,7 @@ impl Membrane {
     /// Save node `n`'s geometry and corners for [`Membrane::revert`].
     fn save_node(&self, n: usize, undo: &mut MoveUndo) {
         undo.saved.push((n as u32, self.geom[n], self.helf[n]));
-        let cs = &self.corners[n];
+        let cs = self.corners.node(n);
         undo.saved_corners
             .push((n as u32, undo.corner_buf.len() as u32, cs.len() as u32));
         undo.corner_buf.extend_from_slice(cs);
@@ -543,11 +530,6 @@ impl Membrane {
         pv.delta = Totals::default();
         let ring = &mesh.rings[i];
         let v = ring.len();
-        // The neighbours' corners are read only after the triangles are
-        // computed: start loading them now (a hint; no effect on results).
-        for &j in ring {
-            prefetch(self.corners[j as usize].as_ptr());
-        }
         // Filled in place (no push of a large struct); entries past the
         // valence are stale and ignored.
         if pv.ring.len() < v {
@@ -632,7 +614,7 @@ impl Membrane {
             .iter()
             .position(|&n| n as usize == i)
             .expect("rings are symmetric");
-        let old = &nodes.corners[j];
+        let old = nodes.corners.node(j);
         u.node = j as u32;
         // Slot before i: (rj[q − 1], i); slot after i: (i, rj[q + 1]). An open
         // fan has no slot before its first or after its last neighbour.
@@ -668,12 +650,14 @@ impl Membrane {
     pub fn commit_move(&mut self, pv: &MovePreview) {
         let i = pv.node;
         self.mesh.pos[i] = pv.pos;
-        self.corners[i].copy_from_slice(&pv.own[..pv.n_own]);
+        self.corners
+            .node_mut(i)
+            .copy_from_slice(&pv.own[..pv.n_own]);
         self.geom[i] = pv.own_geom;
         self.helf[i] = pv.own_helf;
         for (q, u) in pv.ring[..pv.n_ring].iter().enumerate() {
             let n = u.node as usize;
-            let cs = &mut self.corners[n];
+            let cs = self.corners.node_mut(n);
             let new = neighbour_corners(&pv.before, &pv.after, q, pv.n_ring);
             for (&s, c) in u.slots.iter().zip(new) {
                 if s != NO_SLOT {
@@ -747,7 +731,7 @@ impl Membrane {
             mesh.ring_closed(n) || (p > 0 && p + 1 < mesh.rings[n].len()),
             "flip of a rim edge"
         );
-        let old = &self.corners[n];
+        let old = self.corners.node(n);
         // In the new ring the merged slot sits at p − 1, or last when p = 0
         // (slots v − 1 and 0 merge).
         let mut s = CornerSum::default();
@@ -771,7 +755,7 @@ impl Membrane {
     /// valence): slot q − 1 splits into two, with corners `split`.
     #[inline(always)]
     fn flip_insert(&self, n: usize, q: usize, split: [Corner; 2], f: &mut FlipNode) {
-        let old = &self.corners[n];
+        let old = self.corners.node(n);
         let mut s = CornerSum::default();
         s.add_all(&old[..q - 1]);
         s.add(&split[0]);
@@ -792,16 +776,17 @@ impl Membrane {
         let at = pv.nodes.map(|f| f.at);
         let rec = self.mesh.flip_at(pv.topo.expect("a previewed flip"), at);
         for f in &pv.nodes {
-            let cs = &mut self.corners[f.node];
+            let (n, cs) = (f.node, &mut self.corners);
             match f.edit {
                 RingEdit::Remove => {
-                    remove_small(cs, f.at);
-                    let merged = if f.at == 0 { cs.len() - 1 } else { f.at - 1 };
-                    cs[merged] = f.corners[0];
+                    cs.remove(n, f.at);
+                    let slots = cs.node_mut(n);
+                    let merged = if f.at == 0 { slots.len() - 1 } else { f.at - 1 };
+                    slots[merged] = f.corners[0];
                 }
                 RingEdit::Insert => {
-                    insert_small(cs, f.at, f.corners[1]);
-                    cs[f.at - 1] = f.corners[0];
+                    cs.insert(n, f.at, f.corners[1]);
+                    cs.node_mut(n)[f.at - 1] = f.corners[0];
                 }
             }
             self.geom[f.node] = f.geom;
@@ -839,9 +824,8 @@ impl Membrane {
             self.helf[n as usize] = h;
         }
         for &(n, start, len) in &undo.saved_corners {
-            let cs = &mut self.corners[n as usize];
-            cs.clear();
-            cs.extend_from_slice(&undo.corner_buf[start as usize..(start + len) as usize]);
+            let saved = &undo.corner_buf[start as usize..(start + len) as usize];
+            self.corners.replace(n as usize, saved);
         }
         self.totals = undo.old_totals;
         self.generation += 1;
@@ -856,7 +840,6 @@ impl Membrane {
         self.geom.resize(n, NodeGeom::default());
         self.helf.resize(n, 0.0);
         self.c0.resize(n, 0.0);
-        self.corners.resize_with(n, || Vec::with_capacity(10));
         self.recompute_all();
         r
     }

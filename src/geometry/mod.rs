@@ -13,6 +13,7 @@ mod lanes;
 mod light;
 mod membrane;
 mod node;
+mod slab;
 
 pub use membrane::{FlipPreview, Membrane, MovePreview, MoveUndo, Totals};
 pub use node::{node_geometry, NodeGeom};

@@ -16,7 +16,7 @@ mod validate;
 pub use builders::{icosphere, icosphere_radius_for_bond, periodic_patch, planar_patch};
 pub use flip::{FlipRecord, FlipTopology};
 pub(crate) use ring::Ring;
-pub(crate) use ring::{insert_small, remove_small};
+pub(crate) use ring::{shift_in, shift_out};
 pub use validate::rings_from_triangles;
 
 use nalgebra::Vector3;

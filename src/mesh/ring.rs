@@ -84,20 +84,6 @@ pub(crate) fn shift_out<T: Copy>(s: &mut [T], at: usize) {
     }
 }
 
-/// `v.insert(at, x)` for short vectors (see [`shift_in`]).
-#[inline(always)]
-pub(crate) fn insert_small<T: Copy>(v: &mut Vec<T>, at: usize, x: T) {
-    v.push(x);
-    shift_in(v, at, x);
-}
-
-/// `v.remove(at)` for short vectors (see [`shift_in`]).
-#[inline(always)]
-pub(crate) fn remove_small<T: Copy>(v: &mut Vec<T>, at: usize) {
-    shift_out(v, at);
-    v.pop();
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,10 +106,6 @@ mod tests {
             assert_eq!(&r[..], &v[..], "step {step}");
         }
         assert!(v.len() > INLINE, "the test reaches the heap form");
-        let mut w = vec![5u32, 6, 7, 8];
-        insert_small(&mut w, 4, 9);
-        remove_small(&mut w, 0);
-        assert_eq!(w, [6, 7, 8, 9]);
     }
 
     #[test]
