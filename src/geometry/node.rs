@@ -13,20 +13,23 @@
 use super::lanes::{Lane, F2};
 use crate::mesh::{Boundary, Mesh, Vec3};
 
-/// Geometric quantities attached to one node.
+/// Geometric quantities attached to one node. The three that every update
+/// sums into the totals come first, in one 24-byte run (`repr(C)` keeps the
+/// order), so reading them for a random node usually touches one cache line.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C)]
 pub struct NodeGeom {
     /// Mixed-Voronoi area A_i (Meyer et al.): sums exactly to the surface area.
     pub area: f64,
     /// Node share of the enclosed volume (only the sum is physical).
     pub volume: f64,
+    /// Unit bending energy ½ A_i |K_i|² (zero on rim nodes).
+    pub unit_bending: f64,
     /// Curvature vector K_i = 2H_i n_i (outward on a sphere); zero on rim nodes.
     pub curvature: Vec3,
     /// Area-weighted normal Σ_T (e1 × e2) over the node's triangles (twice the
     /// vector area; not normalised).
     pub normal: Vec3,
-    /// Unit bending energy ½ A_i |K_i|² (zero on rim nodes).
-    pub unit_bending: f64,
 }
 
 impl NodeGeom {

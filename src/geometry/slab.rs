@@ -69,18 +69,26 @@ impl CornerSlab {
 
     /// Make node `n`'s span hold `len` corners (the first ones kept; new
     /// ones zero), moving it to the end of the array if it has no room.
+    #[inline(always)]
     fn set_len(&mut self, n: usize, len: usize) {
-        let s = self.spans[n];
-        if len > s.cap as usize {
-            let start = self.corners.len();
-            let cap = len + ROOM;
-            self.corners.resize(start + cap, Corner::default());
-            let old = s.start as usize;
-            self.corners.copy_within(old..old + s.len as usize, start);
-            self.spans[n].start = u32::try_from(start).expect("fewer than 2^32 corners");
-            self.spans[n].cap = u16::try_from(cap).expect("valence below 2^16");
+        if len > self.spans[n].cap as usize {
+            self.relocate(n, len);
         }
         self.spans[n].len = u16::try_from(len).expect("valence below 2^16");
+    }
+
+    /// Move node `n`'s corners to the end of the array, with room for `len`
+    /// and some more.
+    #[cold]
+    fn relocate(&mut self, n: usize, len: usize) {
+        let s = self.spans[n];
+        let start = self.corners.len();
+        let cap = len + ROOM;
+        self.corners.resize(start + cap, Corner::default());
+        let old = s.start as usize;
+        self.corners.copy_within(old..old + s.len as usize, start);
+        self.spans[n].start = u32::try_from(start).expect("fewer than 2^32 corners");
+        self.spans[n].cap = u16::try_from(cap).expect("valence below 2^16");
     }
 
     /// Insert corner `c` at slot `at` of node `n`.

@@ -135,37 +135,44 @@ impl Mesh {
     }
 
     /// Position of node `i`.
+    #[inline]
     pub fn position(&self, i: usize) -> Vec3 {
         self.pos[i]
     }
 
     /// All positions.
+    #[inline]
     pub fn positions(&self) -> &[Vec3] {
         &self.pos
     }
 
     /// Ordered neighbour ring of node `i`.
+    #[inline]
     pub fn ring(&self, i: usize) -> &[u32] {
         &self.rings[i]
     }
 
     /// Whether node `i` is a fixed frame (rim) node.
+    #[inline]
     pub fn is_frame(&self, i: usize) -> bool {
         self.frame[i]
     }
 
     /// Whether node `i`'s ring is closed (true for every node of closed and
     /// periodic meshes, false for frame nodes).
+    #[inline]
     pub fn ring_closed(&self, i: usize) -> bool {
         !self.frame[i]
     }
 
     /// Valence (number of neighbours) of node `i`.
+    #[inline]
     pub fn valence(&self, i: usize) -> usize {
         self.rings[i].len()
     }
 
     /// Whether `i` and `j` are bonded.
+    #[inline]
     pub fn bonded(&self, i: usize, j: usize) -> bool {
         self.rings[i].contains(&(j as u32))
     }
