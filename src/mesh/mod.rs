@@ -166,13 +166,13 @@ impl Mesh {
     }
 
     /// Valence (number of neighbours) of node `i`.
-    #[inline]
+    #[inline(always)]
     pub fn valence(&self, i: usize) -> usize {
         self.rings[i].len()
     }
 
     /// Whether `i` and `j` are bonded.
-    #[inline]
+    #[inline(always)]
     pub fn bonded(&self, i: usize, j: usize) -> bool {
         self.rings[i].contains(&(j as u32))
     }
