@@ -469,15 +469,15 @@ fn node_moves_sample_bending_and_bond_window_exactly() {
             mc.move_node(&mut m, c).unwrap();
         }
         let n = 1 << 21;
-        let mut series = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-        for s in 0..n {
+        let mut series: [Vec<f64>; 4] = std::array::from_fn(|_| Vec::with_capacity(n));
+        for _ in 0..n {
             mc.move_node(&mut m, c).unwrap();
             let d = m.mesh().position(c) - x0;
             let r2 = d.x * d.x + d.y * d.y;
-            series[0][s] = r2;
-            series[1][s] = d.z * d.z;
-            series[2][s] = d.z * d.z * r2;
-            series[3][s] = energy.total(&m);
+            let values = [r2, d.z * d.z, d.z * d.z * r2, energy.total(&m)];
+            for (s, x) in series.iter_mut().zip(values) {
+                s.push(x);
+            }
         }
         let acc = mc.stats().moves.acceptance();
         for (k, name) in ["⟨r∥²⟩", "⟨z²⟩", "⟨z²r∥²⟩", "⟨E⟩"].iter().enumerate()

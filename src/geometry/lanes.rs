@@ -28,7 +28,7 @@ pub(crate) trait Lane:
     /// Square root of each lane.
     fn sqrt(self) -> Self;
     /// Which lanes are `< 0` (false for NaN, as the scalar comparison).
-    fn is_negative(self) -> Self::Mask;
+    fn negative_mask(self) -> Self::Mask;
     /// `a or b` lane by lane.
     fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// `a and not b` lane by lane.
@@ -54,7 +54,7 @@ impl Lane for f64 {
     }
 
     #[inline(always)]
-    fn is_negative(self) -> u64 {
+    fn negative_mask(self) -> u64 {
         ((self < 0.0) as u64).wrapping_neg()
     }
 
@@ -143,7 +143,7 @@ mod pair_impl {
         }
 
         #[inline(always)]
-        fn is_negative(self) -> __m128d {
+        fn negative_mask(self) -> __m128d {
             // An ordered comparison: NaN lanes compare false.
             unsafe { _mm_cmplt_pd(self.0, _mm_setzero_pd()) }
         }
@@ -230,8 +230,11 @@ mod pair_impl {
         fn sqrt(self) -> F2 {
             F2([self.0[0].sqrt(), self.0[1].sqrt()])
         }
-        fn is_negative(self) -> [u64; 2] {
-            [self.0[0].is_negative(), self.0[1].is_negative()]
+        fn negative_mask(self) -> [u64; 2] {
+            [
+                Lane::negative_mask(self.0[0]),
+                Lane::negative_mask(self.0[1]),
+            ]
         }
         fn or(a: [u64; 2], b: [u64; 2]) -> [u64; 2] {
             [a[0] | b[0], a[1] | b[1]]
@@ -273,12 +276,12 @@ mod tests {
                 assert!(same(p / q, a / b, b / a));
                 assert!(same(-p, -a, -b));
                 assert!(same(p.sqrt(), a.sqrt(), b.sqrt()));
-                let m = F2::is_negative(p);
+                let m = F2::negative_mask(p);
                 let s = F2::select(m, q, F2::splat(2.0));
                 assert!(same(
                     s,
-                    f64::select(a.is_negative(), b, 2.0),
-                    f64::select(b.is_negative(), a, 2.0)
+                    f64::select(Lane::negative_mask(a), b, 2.0),
+                    f64::select(Lane::negative_mask(b), a, 2.0)
                 ));
             }
         }

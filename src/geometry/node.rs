@@ -147,9 +147,9 @@ fn triangle_lanes<T: Lane>(xu: &V3<T>, e_uv: &V3<T>, e_uw: &V3<T>, with_cone: bo
     // (a degenerate triangle may have more than one; NaN compares false,
     // so it takes the Voronoi form); any obtuse vertex gives the others a
     // quarter.
-    let ou = dot_u.is_negative();
-    let ov = T::and_not(dot_v.is_negative(), ou);
-    let ow = T::and_not(T::and_not(dot_w.is_negative(), ou), ov);
+    let ou = dot_u.negative_mask();
+    let ov = T::and_not(dot_v.negative_mask(), ou);
+    let ow = T::and_not(T::and_not(dot_w.negative_mask(), ou), ov);
     let any = T::or(T::or(ou, ov), ow);
     let first = [ou, ov, ow];
     let share: [T; 3] =

@@ -127,7 +127,7 @@ mod tests {
     fn spans_grow_and_shrink_like_vecs() {
         let mut slab = CornerSlab::default();
         slab.lay_out([2, 3].into_iter());
-        let mut model = vec![vec![corner(0.0); 2], vec![corner(0.0); 3]];
+        let mut model = [vec![corner(0.0); 2], vec![corner(0.0); 3]];
         for step in 0..30 {
             let n = step % 2;
             let at = step % (model[n].len() + 1);
