@@ -106,9 +106,9 @@ pub struct MovePreview {
     pub delta: Totals,
     node: usize,
     pos: Vec3,
-    /// Per slot k of the moved node, the new corners of triangle
-    /// (node, ring[k], ring[k + 1]): the node's own, ring[k]'s (its slot
-    /// before the node) and ring[k + 1]'s (its slot after the node). One
+    /// Per slot `k` of the moved node, the new corners of triangle
+    /// `(node, ring[k], ring[k + 1])`: the node's own, `ring[k]`'s (its slot
+    /// before the node) and `ring[k + 1]`'s (its slot after the node). One
     /// index per triangle, so that two triangles fill two consecutive entries.
     own: Vec<Corner>,
     before: Vec<Corner>,

@@ -2,8 +2,9 @@
 //!
 //! A node's quantities are sums over its triangles of per-triangle
 //! contributions (a [`Corner`] each). Every triangle is computed by
-//! [`triangle`] in the frame of its smallest node id, which yields all three
-//! corners at once; the from-scratch path ([`node_geometry`]) and the
+//! [`triangle_lanes`] in the frame of its smallest node id, which yields all
+//! three corners at once (for one triangle, or for two in the lanes of an
+//! [`F2`], with the same bits); the from-scratch path ([`node_geometry`]) and the
 //! incremental path of [`super::Membrane`] both do that and fold a node's
 //! corners in ring order with [`CornerSum`], so a cached value is
 //! bit-identical to a recompute: the same floating-point operations in the
