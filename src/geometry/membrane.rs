@@ -11,10 +11,11 @@
 //! order, the caches stay bit-identical to [`node_geometry`] at every moment.
 
 use super::node::{
-    for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, Corner, CornerSum,
-    NodeGeom,
+    for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, triangle_pair_at, Corner,
+    CornerSum, NodeGeom,
 };
-use crate::mesh::{FlipRecord, FlipTopology, Mesh, Vec3};
+use super::slab::CornerSlab;
+use crate::mesh::{FlipRecord, FlipTopology, Mesh, Ring, Vec3};
 
 /// Global sums of node quantities.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -59,9 +60,9 @@ impl Totals {
 /// node count: one bounds check then covers every array (the compiler cannot
 /// know that separate `Vec`s have equal lengths).
 struct NodeSlices<'a> {
-    rings: &'a [Vec<u32>],
+    rings: &'a [Ring],
     frame: &'a [bool],
-    corners: &'a [Vec<Corner>],
+    corners: &'a CornerSlab,
     geom: &'a [NodeGeom],
     helf: &'a [f64],
     c0: &'a [f64],
@@ -74,7 +75,7 @@ impl<'a> NodeSlices<'a> {
         NodeSlices {
             rings: &m.mesh.rings[..n],
             frame: &m.mesh.frame[..n],
-            corners: &m.corners[..n],
+            corners: &m.corners,
             geom: &m.geom[..n],
             helf: &m.helf[..n],
             c0: &m.c0[..n],
@@ -86,12 +87,12 @@ impl<'a> NodeSlices<'a> {
 const NO_SLOT: u32 = u32::MAX;
 
 /// New state of one neighbour of a moved node: its two slots that contain
-/// the moved node, and its re-folded geometry.
+/// the moved node (their new corners are in [`MovePreview`]'s `before` and
+/// `after`), and its re-folded geometry.
 #[derive(Debug, Clone, Copy, Default)]
 struct NeighbourUpdate {
     node: u32,
     slots: [u32; 2],
-    corners: [Corner; 2],
     geom: NodeGeom,
     helf: f64,
 }
@@ -105,12 +106,33 @@ pub struct MovePreview {
     pub delta: Totals,
     node: usize,
     pos: Vec3,
+    /// Per slot `k` of the moved node, the new corners of triangle
+    /// `(node, ring[k], ring[k + 1])`: the node's own, `ring[k]`'s (its slot
+    /// before the node) and `ring[k + 1]`'s (its slot after the node). One
+    /// index per triangle, so that two triangles fill two consecutive entries.
     own: Vec<Corner>,
+    before: Vec<Corner>,
+    after: Vec<Corner>,
     n_own: usize,
     own_geom: NodeGeom,
     own_helf: f64,
     ring: Vec<NeighbourUpdate>,
     n_ring: usize,
+}
+
+/// The two new corners of the neighbour at ring index `q` of a moved node of
+/// valence `v` (from [`MovePreview`]'s `before` and `after`): its slot before
+/// the moved node (triangle q) and after it (triangle q − 1). Stale for a
+/// slot an open fan lacks.
+#[inline(always)]
+fn neighbour_corners<'a>(
+    before: &'a [Corner],
+    after: &'a [Corner],
+    q: usize,
+    v: usize,
+) -> [&'a Corner; 2] {
+    let prev = if q == 0 { v - 1 } else { q - 1 };
+    [&before[q], &after[prev]]
 }
 
 impl MovePreview {
@@ -214,7 +236,7 @@ pub struct Membrane {
     helf: Vec<f64>,
     c0: Vec<f64>,
     /// Per node, the corners of its ring slots in ring order.
-    corners: Vec<Vec<Corner>>,
+    corners: CornerSlab,
     pub(super) totals: Totals,
     pub(super) generation: u64,
     /// Positions or rings changed by area/volume-only updates
@@ -227,16 +249,12 @@ impl Membrane {
     /// Wrap a mesh and compute all geometry.
     pub fn new(mesh: Mesh) -> Membrane {
         let n = mesh.n_nodes();
-        // Room for a few flips' worth of valence growth before a reallocation.
-        let corners = (0..n)
-            .map(|i| Vec::with_capacity(mesh.ring(i).len() + 3))
-            .collect();
         let mut m = Membrane {
             mesh,
             geom: vec![NodeGeom::default(); n],
             helf: vec![0.0; n],
             c0: vec![0.0; n],
-            corners,
+            corners: CornerSlab::default(),
             totals: Totals::default(),
             generation: 0,
             stale: false,
@@ -365,13 +383,15 @@ impl Membrane {
     /// Recompute every node's corners, geometry and Helfrich term.
     fn recompute_nodes(&mut self) {
         self.stale = false;
+        let mesh = &self.mesh;
+        self.corners
+            .lay_out((0..mesh.n_nodes()).map(|i| slot_count(mesh, i)));
         for i in 0..self.n_nodes() {
-            let cs = &mut self.corners[i];
-            cs.clear();
+            let mut slots = self.corners.node_mut(i).iter_mut();
             let mut s = CornerSum::default();
             for_each_corner(&self.mesh, i, None, |c| {
                 s.add(&c);
-                cs.push(c);
+                *slots.next().expect("one corner per slot") = c;
             });
             self.geom[i] = s.finish(self.mesh.ring_closed(i));
             self.helf[i] = self.geom[i].helfrich(self.c0[i]);
@@ -432,8 +452,9 @@ impl Membrane {
             let g = node_geometry(&self.mesh, i, None);
             let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
             let same_v = |a: &Vec3, b: &Vec3| (0..3).all(|k| same(a[k], b[k]));
-            let corners_same = fresh.len() == self.corners[i].len()
-                && fresh.iter().zip(&self.corners[i]).all(|(a, b)| {
+            let cached = self.corners.node(i);
+            let corners_same = fresh.len() == cached.len()
+                && fresh.iter().zip(cached).all(|(a, b)| {
                     a.0.iter()
                         .flatten()
                         .zip(b.0.iter().flatten())
@@ -463,7 +484,7 @@ impl Membrane {
     /// Save node `n`'s geometry and corners for [`Membrane::revert`].
     fn save_node(&self, n: usize, undo: &mut MoveUndo) {
         undo.saved.push((n as u32, self.geom[n], self.helf[n]));
-        let cs = &self.corners[n];
+        let cs = self.corners.node(n);
         undo.saved_corners
             .push((n as u32, undo.corner_buf.len() as u32, cs.len() as u32));
         undo.corner_buf.extend_from_slice(cs);
@@ -513,58 +534,77 @@ impl Membrane {
         // valence are stale and ignored.
         if pv.ring.len() < v {
             pv.ring.resize(v, NeighbourUpdate::default());
+            for cs in [&mut pv.own, &mut pv.before, &mut pv.after] {
+                cs.resize(v, Corner::default());
+            }
         }
         pv.n_ring = v;
         // Each of i's triangles once: i's corner, and the corners of its other
         // two nodes, which are the slots of those neighbours next to i.
         let count = slot_count(mesh, i);
-        if pv.own.len() < count {
-            pv.own.resize(count, Corner::default());
-        }
         pv.n_own = count;
-        let mut s = CornerSum::default();
-        for k in 0..count {
+        let tri = |k: usize| {
             let k1 = if k + 1 == v { 0 } else { k + 1 };
             let (a, b) = (ring[k], ring[k1]);
-            // Triangle (a, b, i) is a's slot before i, (b, i, a) b's slot after
-            // i. Split borrows: k1 differs from k unless the ring has one node.
-            let (before, after) = if k1 > k {
-                let (lo, hi) = pv.ring.split_at_mut(k1);
-                (&mut lo[k].corners[0], &mut hi[0].corners[1])
-            } else {
-                let (lo, hi) = pv.ring.split_at_mut(k);
-                (&mut hi[0].corners[0], &mut lo[k1].corners[1])
-            };
-            let own = &mut pv.own[k];
-            triangle_at::<P>(
-                mesh,
+            (
                 [i as u32, a, b],
                 [&x, &mesh.pos[a as usize], &mesh.pos[b as usize]],
-                [own, before, after],
+            )
+        };
+        // Two triangles at a time (one per lane), then the odd one.
+        let pairs = count / 2;
+        let (own2, before2, after2) = (
+            pv.own[..2 * pairs].chunks_exact_mut(2),
+            pv.before[..2 * pairs].chunks_exact_mut(2),
+            pv.after[..2 * pairs].chunks_exact_mut(2),
+        );
+        for (p, ((o, b), a)) in own2.zip(before2).zip(after2).enumerate() {
+            let ((ids0, pos0), (ids1, pos1)) = (tri(2 * p), tri(2 * p + 1));
+            let ([o0, o1], [b0, b1], [a0, a1]) = (o, b, a) else {
+                unreachable!("chunks of two")
+            };
+            triangle_pair_at::<P>(
+                mesh,
+                [ids0, ids1],
+                [pos0, pos1],
+                [[o0, b0, a0], [o1, b1, a1]],
             );
-            s.add(own);
         }
+        if count % 2 == 1 {
+            let k = count - 1;
+            let (ids, pos) = tri(k);
+            triangle_at::<P>(
+                mesh,
+                ids,
+                pos,
+                [&mut pv.own[k], &mut pv.before[k], &mut pv.after[k]],
+            );
+        }
+        let mut s = CornerSum::default();
+        s.add_all(&pv.own[..count]);
         pv.own_geom = s.finish(mesh.ring_closed(i));
         pv.own_helf = pv.own_geom.helfrich(self.c0[i]);
         pv.delta
             .add_change((&self.geom[i], self.helf[i]), (&pv.own_geom, pv.own_helf));
         let nodes = NodeSlices::of(self);
-        for (&j, u) in ring.iter().zip(pv.ring.iter_mut()) {
+        let (before, after) = (&pv.before[..v], &pv.after[..v]);
+        for (q, (&j, u)) in ring.iter().zip(pv.ring.iter_mut()).enumerate() {
             let j = j as usize;
-            self.neighbour_after_move(&nodes, j, i, u);
+            self.neighbour_after_move(&nodes, j, i, neighbour_corners(before, after, q, v), u);
             pv.delta
                 .add_change((&nodes.geom[j], nodes.helf[j]), (&u.geom, u.helf));
         }
     }
 
     /// Neighbour `j`'s new geometry when its neighbour `i` moves, from its
-    /// two new corners already in `u.corners` (before and after i).
+    /// two new corners `new` (before and after i).
     #[inline(always)]
     fn neighbour_after_move(
         &self,
         nodes: &NodeSlices,
         j: usize,
         i: usize,
+        new: [&Corner; 2],
         u: &mut NeighbourUpdate,
     ) {
         let rj = &nodes.rings[j];
@@ -574,7 +614,7 @@ impl Membrane {
             .iter()
             .position(|&n| n as usize == i)
             .expect("rings are symmetric");
-        let old = &nodes.corners[j];
+        let old = nodes.corners.node(j);
         u.node = j as u32;
         // Slot before i: (rj[q − 1], i); slot after i: (i, rj[q + 1]). An open
         // fan has no slot before its first or after its last neighbour.
@@ -594,9 +634,9 @@ impl Membrane {
         let mut sum = CornerSum::default();
         for (k, c) in old.iter().enumerate() {
             let c = if k == s0 {
-                &u.corners[0]
+                new[0]
             } else if k == s1 {
-                &u.corners[1]
+                new[1]
             } else {
                 c
             };
@@ -610,13 +650,16 @@ impl Membrane {
     pub fn commit_move(&mut self, pv: &MovePreview) {
         let i = pv.node;
         self.mesh.pos[i] = pv.pos;
-        self.corners[i].copy_from_slice(&pv.own[..pv.n_own]);
+        self.corners
+            .node_mut(i)
+            .copy_from_slice(&pv.own[..pv.n_own]);
         self.geom[i] = pv.own_geom;
         self.helf[i] = pv.own_helf;
-        for u in &pv.ring[..pv.n_ring] {
+        for (q, u) in pv.ring[..pv.n_ring].iter().enumerate() {
             let n = u.node as usize;
-            let cs = &mut self.corners[n];
-            for (&s, c) in u.slots.iter().zip(&u.corners) {
+            let cs = self.corners.node_mut(n);
+            let new = neighbour_corners(&pv.before, &pv.after, q, pv.n_ring);
+            for (&s, c) in u.slots.iter().zip(new) {
                 if s != NO_SLOT {
                     cs[s as usize] = *c;
                 }
@@ -656,17 +699,14 @@ impl Membrane {
         // The two new triangles, each evaluated once for its three nodes.
         let [mut ti, mut tl1, mut tk1, mut tj, mut tk2, mut tl2] = [Corner::default(); 6];
         let pos = &mesh.pos;
-        triangle_at::<P>(
+        triangle_pair_at::<P>(
             mesh,
-            [i as u32, l as u32, k as u32],
-            [&pos[i], &pos[l], &pos[k]],
-            [&mut ti, &mut tl1, &mut tk1],
-        );
-        triangle_at::<P>(
-            mesh,
-            [j as u32, k as u32, l as u32],
-            [&pos[j], &pos[k], &pos[l]],
-            [&mut tj, &mut tk2, &mut tl2],
+            [
+                [i as u32, l as u32, k as u32],
+                [j as u32, k as u32, l as u32],
+            ],
+            [[&pos[i], &pos[l], &pos[k]], [&pos[j], &pos[k], &pos[l]]],
+            [[&mut ti, &mut tl1, &mut tk1], [&mut tj, &mut tk2, &mut tl2]],
         );
         // The same ring edits as `Mesh::flip`: i and j lose each other, l is
         // inserted after i in k's ring (slots (k, i, l), (k, l, j)), k after j
@@ -691,7 +731,7 @@ impl Membrane {
             mesh.ring_closed(n) || (p > 0 && p + 1 < mesh.rings[n].len()),
             "flip of a rim edge"
         );
-        let old = &self.corners[n];
+        let old = self.corners.node(n);
         // In the new ring the merged slot sits at p − 1, or last when p = 0
         // (slots v − 1 and 0 merge).
         let mut s = CornerSum::default();
@@ -715,7 +755,7 @@ impl Membrane {
     /// valence): slot q − 1 splits into two, with corners `split`.
     #[inline(always)]
     fn flip_insert(&self, n: usize, q: usize, split: [Corner; 2], f: &mut FlipNode) {
-        let old = &self.corners[n];
+        let old = self.corners.node(n);
         let mut s = CornerSum::default();
         s.add_all(&old[..q - 1]);
         s.add(&split[0]);
@@ -732,18 +772,21 @@ impl Membrane {
     /// Commit a previewed flip (the membrane must not have changed since the
     /// preview); returns the record that [`Mesh::unflip`] needs.
     pub fn commit_flip(&mut self, pv: &FlipPreview) -> FlipRecord {
-        let rec = self.mesh.flip(pv.topo.expect("a previewed flip"));
+        // The preview found the ring indices (nodes i, j, k, l in order).
+        let at = pv.nodes.map(|f| f.at);
+        let rec = self.mesh.flip_at(pv.topo.expect("a previewed flip"), at);
         for f in &pv.nodes {
-            let cs = &mut self.corners[f.node];
+            let (n, cs) = (f.node, &mut self.corners);
             match f.edit {
                 RingEdit::Remove => {
-                    cs.remove(f.at);
-                    let merged = if f.at == 0 { cs.len() - 1 } else { f.at - 1 };
-                    cs[merged] = f.corners[0];
+                    cs.remove(n, f.at);
+                    let slots = cs.node_mut(n);
+                    let merged = if f.at == 0 { slots.len() - 1 } else { f.at - 1 };
+                    slots[merged] = f.corners[0];
                 }
                 RingEdit::Insert => {
-                    cs.insert(f.at, f.corners[1]);
-                    cs[f.at - 1] = f.corners[0];
+                    cs.insert(n, f.at, f.corners[1]);
+                    cs.node_mut(n)[f.at - 1] = f.corners[0];
                 }
             }
             self.geom[f.node] = f.geom;
@@ -781,9 +824,8 @@ impl Membrane {
             self.helf[n as usize] = h;
         }
         for &(n, start, len) in &undo.saved_corners {
-            let cs = &mut self.corners[n as usize];
-            cs.clear();
-            cs.extend_from_slice(&undo.corner_buf[start as usize..(start + len) as usize]);
+            let saved = &undo.corner_buf[start as usize..(start + len) as usize];
+            self.corners.replace(n as usize, saved);
         }
         self.totals = undo.old_totals;
         self.generation += 1;
@@ -798,7 +840,6 @@ impl Membrane {
         self.geom.resize(n, NodeGeom::default());
         self.helf.resize(n, 0.0);
         self.c0.resize(n, 0.0);
-        self.corners.resize_with(n, || Vec::with_capacity(10));
         self.recompute_all();
         r
     }

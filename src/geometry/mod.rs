@@ -9,9 +9,11 @@
 //! of radius R has 2H = +2/R.
 
 pub mod intersect;
+mod lanes;
 mod light;
 mod membrane;
 mod node;
+mod slab;
 
 pub use membrane::{FlipPreview, Membrane, MovePreview, MoveUndo, Totals};
 pub use node::{node_geometry, NodeGeom};

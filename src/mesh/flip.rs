@@ -64,14 +64,29 @@ impl Mesh {
     /// does not exist, valences); this only edits the rings.
     pub fn flip(&mut self, t: FlipTopology) -> FlipRecord {
         let FlipTopology { i, j, k, l } = t;
-        let at_i = self.rings[i].iter().position(|&x| x as usize == j).unwrap();
+        let find = |n: usize, x: usize| self.rings[n].iter().position(|&y| y as usize == x);
+        // In k's ring i is followed by j: l goes between them; in l's ring j
+        // is followed by i: k goes between them.
+        let at = [find(i, j), find(j, i), find(k, i), find(l, j)]
+            .map(|p| p.expect("a flip quadrilateral"));
+        self.flip_at(t, [at[0], at[1], at[2] + 1, at[3] + 1])
+    }
+
+    /// [`Mesh::flip`] with the ring indices already known: j's index in i's
+    /// ring, i's in j's, and where l and k are inserted in k's and l's rings.
+    pub(crate) fn flip_at(&mut self, t: FlipTopology, at: [usize; 4]) -> FlipRecord {
+        let FlipTopology { i, j, k, l } = t;
+        let [at_i, at_j, at_k, at_l] = at;
+        debug_assert_eq!(self.rings[i][at_i] as usize, j);
+        debug_assert_eq!(self.rings[j][at_j] as usize, i);
+        debug_assert_eq!(self.rings[k][at_k - 1] as usize, i);
+        debug_assert_eq!(self.rings[l][at_l - 1] as usize, j);
         self.rings[i].remove(at_i);
-        let at_j = self.rings[j].iter().position(|&x| x as usize == i).unwrap();
         self.rings[j].remove(at_j);
-        // In k's ring i is followed by j: insert l between them.
-        let at_k = insert_between(&mut self.rings[k], i as u32, l as u32);
-        // In l's ring j is followed by i: insert k between them.
-        let at_l = insert_between(&mut self.rings[l], j as u32, k as u32);
+        // After the last element of a closed ring this appends rather than
+        // inserting at 0, so the ring rotation stays as it was.
+        self.rings[k].insert(at_k, l as u32);
+        self.rings[l].insert(at_l, k as u32);
         FlipRecord {
             topo: t,
             at_i,
@@ -109,14 +124,4 @@ fn prev(p: usize, v: usize) -> usize {
     } else {
         p - 1
     }
-}
-
-/// Insert `x` right after `after` in a ring; returns the insertion index.
-fn insert_between(ring: &mut Vec<u32>, after: u32, x: u32) -> usize {
-    let p = ring.iter().position(|&y| y == after).unwrap();
-    // After the last element of a closed ring, append rather than insert at 0,
-    // so the ring rotation stays as it was.
-    let at = p + 1;
-    ring.insert(at, x);
-    at
 }

@@ -10,10 +10,13 @@
 
 mod builders;
 mod flip;
+mod ring;
 mod validate;
 
 pub use builders::{icosphere, icosphere_radius_for_bond, periodic_patch, planar_patch};
 pub use flip::{FlipRecord, FlipTopology};
+pub(crate) use ring::Ring;
+pub(crate) use ring::{shift_in, shift_out};
 pub use validate::rings_from_triangles;
 
 use nalgebra::Vector3;
@@ -78,7 +81,7 @@ pub enum Boundary {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mesh {
     pub(crate) pos: Vec<Vec3>,
-    pub(crate) rings: Vec<Vec<u32>>,
+    pub(crate) rings: Vec<Ring>,
     pub(crate) frame: Vec<bool>,
     pub(crate) boundary: Boundary,
 }
@@ -103,7 +106,7 @@ impl Mesh {
         }
         let mesh = Mesh {
             pos,
-            rings,
+            rings: rings.iter().map(|r| Ring::from_slice(r)).collect(),
             frame,
             boundary,
         };
@@ -132,37 +135,44 @@ impl Mesh {
     }
 
     /// Position of node `i`.
+    #[inline]
     pub fn position(&self, i: usize) -> Vec3 {
         self.pos[i]
     }
 
     /// All positions.
+    #[inline]
     pub fn positions(&self) -> &[Vec3] {
         &self.pos
     }
 
     /// Ordered neighbour ring of node `i`.
+    #[inline]
     pub fn ring(&self, i: usize) -> &[u32] {
         &self.rings[i]
     }
 
     /// Whether node `i` is a fixed frame (rim) node.
+    #[inline]
     pub fn is_frame(&self, i: usize) -> bool {
         self.frame[i]
     }
 
     /// Whether node `i`'s ring is closed (true for every node of closed and
     /// periodic meshes, false for frame nodes).
+    #[inline]
     pub fn ring_closed(&self, i: usize) -> bool {
         !self.frame[i]
     }
 
     /// Valence (number of neighbours) of node `i`.
+    #[inline(always)]
     pub fn valence(&self, i: usize) -> usize {
         self.rings[i].len()
     }
 
     /// Whether `i` and `j` are bonded.
+    #[inline(always)]
     pub fn bonded(&self, i: usize, j: usize) -> bool {
         self.rings[i].contains(&(j as u32))
     }
