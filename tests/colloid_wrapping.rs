@@ -268,7 +268,13 @@ fn tensionless_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<(
 /// The same two test points on the tensionless periodic patch (box moves at
 /// τ = 0): below w̃ = 1 the particle stays nearly unwrapped, above it mostly
 /// wrapped, with the tolerances of `wrapping_transition_sits_at_reduced_adhesion_one`.
-/// Long: `cargo test --release --test colloid_wrapping tensionless -- --ignored --nocapture`.
+/// The box relaxes slowly (affine scaling soon meets the bond window: 4 % of
+/// box moves accepted at |ln s| ≤ 0.002), so the runs are 1.5·10⁵ sweeps.
+/// Measured 2026-12-15: 0.108 at w̃ = 0.5 and 0.604 at w̃ = 2 (projected area
+/// 2118 and 2043 from 2057; at 6·10⁴ sweeps w̃ = 2 had reached only 0.45),
+/// 803 s on the shared 2 cores.
+/// Long: `cargo test --release --test colloid_wrapping tensionless -- --ignored --nocapture`
+/// (`WRAP_SWEEPS=N` changes the length).
 #[test]
 #[ignore]
 fn wrapping_on_a_tensionless_periodic_membrane() {
