@@ -65,7 +65,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("particle", "particle(#{center, radius, w, shell, step, axes})", "sphere: nodes stay ≥ radius from center, −w per unit area within shell; step > 0 moves it by MC (axes \"xyz\" or \"z\")"),
     ("+", "energy + energy", "compose energy terms"),
     // updater
-    ("metropolis", "metropolis(mesh, energy, #{l_min, l_max, kT, step, seed, flip_mode, bond_rule, move_shape, min_valence, max_valence, hard_core, strict_self_avoidance, frame_tension, box_step})", "Metropolis updater; strict_self_avoidance: true rejects any update after which two triangles would meet (exact self-avoidance, slower); frame_tension τ (periodic patch only) ends every sweep with a box move sampling exp(−(E + τ lx ly)/kT), τ = 0 tensionless; box_step: largest |ln s| of its scale factor (0.01)"),
+    ("metropolis", "metropolis(mesh, energy, #{l_min, l_max, kT, step, seed, flip_mode, bond_rule, move_shape, min_valence, max_valence, hard_core, strict_self_avoidance, frame_tension, box_step})", "Metropolis updater; strict_self_avoidance: true rejects any update after which two triangles would meet (exact self-avoidance, slower); frame_tension τ (periodic patch only): every mc.sweep() / mc.run sweep ends with a box move sampling exp(−(E + τ lx ly)/kT), τ = 0 tensionless (scripts that call move_sweep/flip_sweep themselves call mc.box_move()); box_step: largest |ln s| of its scale factor (0.01)"),
     ("move_sweep", "mc.move_sweep()", "one move attempt per mobile node, shuffled order"),
     ("flip_sweep", "mc.flip_sweep()", "as many flip attempts as edges (counts one sweep)"),
     ("sweep", "mc.sweep() / mc.sweep(n)", "move sweep + flip sweep, n times"),
