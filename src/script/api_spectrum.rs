@@ -27,6 +27,9 @@ pub struct SpectrumHandle(Rc<RefCell<Spectrum>>);
 struct Spectrum {
     n_max: usize,
     bin_width: Option<f64>,
+    /// The box of the first snapshot: without a bin width, bins are exact
+    /// |q| values, which only a fixed box keeps.
+    first_box: Option<(f64, f64)>,
     snapshots: usize,
     /// Bins sorted by key: (key, Σq over entries, entries, per-snapshot means).
     bins: Vec<(i64, f64, usize, Vec<f64>)>,
@@ -82,6 +85,7 @@ fn new_spectrum(map: Map) -> SResult<SpectrumHandle> {
     Ok(SpectrumHandle(Rc::new(RefCell::new(Spectrum {
         n_max: n_max as usize,
         bin_width,
+        first_box: None,
         snapshots: 0,
         bins: Vec::new(),
     }))))
@@ -105,6 +109,14 @@ fn add_snapshot(spec: &SpectrumHandle, mesh: &MeshHandle) -> SResult<()> {
         return err("height_spectrum.add: the patch has folded over (projected area ≤ 0)");
     }
     let mut s = spec.0.borrow_mut();
+    let first = *s.first_box.get_or_insert((lx, ly));
+    if s.bin_width.is_none() && first != (lx, ly) {
+        return err(format!(
+            "height_spectrum.add: the box changed from {:.6} × {:.6} to {lx:.6} × {ly:.6} (box moves?); \
+             give height_spectrum a bin_width so that modes whose q drifts share a bin",
+            first.0, first.1
+        ));
+    }
     let modes = planar_height_spectrum(&pts, Some(&w), lx, ly, s.n_max);
     // This snapshot's mean of lx·ly·|h_q|² per bin.
     let mut snap: Vec<(i64, f64, f64, usize)> = Vec::new();

@@ -36,3 +36,16 @@ assert_near(b0[0], 8.0 * 1.3, 1e-12, "box width of the 8 × 8 patch at spacing 1
 box_mc.run(100, 0, |mc| {});
 assert(box_mc.stats.boxes.attempts == 100, "one box move per sweep");
 assert(box_mc.box_acceptance > 0.0, "some box moves are accepted");
+
+// Without a bin width the bins are exact |q| values: a box that moved is refused.
+let moving = height_spectrum();
+moving.add(box_mc.mesh);
+box_mc.run(200, 0, |mc| {});
+let refused = false;
+try { moving.add(box_mc.mesh); } catch (e) { refused = `${e}`.contains("give height_spectrum a bin_width"); }
+assert(refused, "a changed box without bin_width must be refused");
+let binned = height_spectrum(#{ bin_width: 0.01 });
+binned.add(box_mc.mesh);
+box_mc.run(300, 0, |mc| {});
+binned.add(box_mc.mesh);
+assert(binned.snapshots == 2, "with a bin width a breathing box is fine");
