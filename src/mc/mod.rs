@@ -513,20 +513,10 @@ impl Updater {
         for &j in mesh.ring(i) {
             let xj = mesh.position(j as usize);
             let new2 = mesh.min_image(xj - p).norm_squared();
+            // The old length is needed only for a bond that ends outside.
             if new2 < lo2 || new2 > hi2 {
                 let old2 = mesh.min_image(xj - old).norm_squared();
-                let was_inside = old2 >= lo2 && old2 <= hi2;
-                let worse = match self.params.bond_rule {
-                    BondRule::Toward => {
-                        if new2 < lo2 {
-                            new2 < old2
-                        } else {
-                            new2 > old2
-                        }
-                    }
-                    BondRule::Across => false,
-                };
-                if worse || was_inside {
+                if self.params.bond_rule.rejects(old2, new2, lo2, hi2) {
                     return true;
                 }
             }
