@@ -11,8 +11,9 @@
 //! coordinates contribute a Jacobian A_p^N, and the proposal is symmetric in
 //! ln A_p (= 2ε + const), so dA_p = A_p d ln A_p adds one more power: the
 //! acceptance is min(1, (A_p′/A_p)^{N+1} · exp(−Δ(E + τA_p)/kT)).
-//! The trial state is a full copy, recomputed from scratch and checked against
-//! the bond window and the hard cores as a whole, since every bond changes.
+//! Every bond changes, so the scaled positions are checked against the bond
+//! window and the hard cores as a whole; only a move that passes gets a full
+//! copy of the membrane with its geometry recomputed, for the energy.
 //! Particles that move in x and y scale with the box (their in-plane centres
 //! add two coordinates each to the Jacobian); fixed or z-only ones stay put,
 //! and no node may end inside any core.
@@ -20,7 +21,7 @@
 use super::{McParams, Outcome, Updater, UserRef};
 use crate::energy::{Particle, ParticleAxes};
 use crate::geometry::Membrane;
-use crate::mesh::{Boundary, Vec3};
+use crate::mesh::{Boundary, Mesh, Vec3};
 use crate::spatial::CellList;
 use rand::Rng;
 
@@ -66,96 +67,98 @@ impl Updater {
             .rng
             .gen_range(-self.params.box_step..self.params.box_step);
         let s = eps.exp();
-        let mut trial = m.clone();
-        trial.edit_mesh(|mesh| mesh.scale_box(s))?;
-        let e_old = self.total_energy(m, u)?;
+        let mut mesh = m.mesh().clone();
+        mesh.scale_box(s)?;
         // The trial scene: particles that belong to the configuration follow.
         let mut scene = self.energy.clone();
         for q in scene.particles.iter_mut().filter(|q| scales_with_box(q)) {
             q.center[0] *= s;
             q.center[1] *= s;
         }
-        // `self.energy` is the trial scene's until the swap back.
-        std::mem::swap(&mut self.energy, &mut scene);
-        let judged = self.judge_box(m, &trial, e_old, tau, 2.0 * eps, lx * ly, u);
-        std::mem::swap(&mut self.energy, &mut scene);
-        let o = judged?;
-        self.stats.boxes.record(o);
-        if o == Outcome::Accepted {
-            self.energy = scene;
-            *m = trial;
-            if self.params.hard_core {
-                self.cells = Some(CellList::new(m.mesh(), self.params.l_min));
+        // The geometric checks read positions only: most box moves fail them,
+        // so the trial's geometry is recomputed only for those that pass.
+        let o = match self.box_obstacle(m.mesh(), &mesh, &scene.particles, eps < 0.0) {
+            Some(o) => o,
+            None => {
+                let e_old = self.total_energy(m, u)?;
+                let mut trial = m.clone();
+                trial.edit_mesh(|t| *t = mesh);
+                // `self.energy` is the trial scene's until the swap back.
+                std::mem::swap(&mut self.energy, &mut scene);
+                let e_new = self.total_energy(&trial, u);
+                std::mem::swap(&mut self.energy, &mut scene);
+                let n = (m.n_nodes()
+                    + scene
+                        .particles
+                        .iter()
+                        .filter(|q| scales_with_box(q))
+                        .count()) as f64;
+                // −ΔF/kT of the move: energy, frame work and the (N+1) ln A_p
+                // measure (N counting the particles that scale with the box).
+                let d_ln_a = 2.0 * eps;
+                let work = tau * lx * ly * (d_ln_a.exp() - 1.0);
+                let de = e_new? - e_old + work - self.params.kt * (n + 1.0) * d_ln_a;
+                if self.metropolis(de, 1.0) {
+                    self.energy = scene;
+                    *m = trial;
+                    if self.params.hard_core {
+                        self.cells = Some(CellList::new(m.mesh(), self.params.l_min));
+                    }
+                    // Same connectivity: the edge list stays valid; only the
+                    // cell list needed the new box.
+                    self.synced = m.generation();
+                    Outcome::Accepted
+                } else {
+                    Outcome::Metropolis
+                }
             }
-            // Same connectivity: the edge list stays valid; only the cell
-            // list needed the new box.
-            self.synced = m.generation();
-        }
+        };
+        self.stats.boxes.record(o);
         Ok(o)
     }
 
-    /// The outcome of replacing `m` (total energy `e_old`) by `trial` (scene
-    /// `self.energy`), whose projected area is e^{d_ln_a} times `area`.
-    #[allow(clippy::too_many_arguments)]
-    fn judge_box(
-        &mut self,
-        m: &Membrane,
-        trial: &Membrane,
-        e_old: f64,
-        tau: f64,
-        d_ln_a: f64,
-        area: f64,
-        u: &mut UserRef,
-    ) -> Result<Outcome, String> {
-        let mesh = trial.mesh();
+    /// Why the scaled `new` mesh (with `particles` where they would be) is
+    /// not allowed, if it is not: a bond leaving the window as the bond rule
+    /// says, beads overlapping (only a `shrinking` box brings nodes closer:
+    /// heights are unchanged), a node inside a core, or two cores overlapping.
+    fn box_obstacle(
+        &self,
+        old: &Mesh,
+        new: &Mesh,
+        particles: &[Particle],
+        shrinking: bool,
+    ) -> Option<Outcome> {
         let (lo2, hi2) = (self.params.l_min.powi(2), self.params.l_max.powi(2));
         let rule = self.params.bond_rule;
-        for [i, j] in mesh.edges() {
+        for [i, j] in new.edges() {
             let (i, j) = (i as usize, j as usize);
-            let l2 = mesh.delta(i, j).norm_squared();
-            if rule.rejects(m.mesh().delta(i, j).norm_squared(), l2, lo2, hi2) {
-                return Ok(Outcome::BondLength);
+            let l2 = new.delta(i, j).norm_squared();
+            if rule.rejects(old.delta(i, j).norm_squared(), l2, lo2, hi2) {
+                return Some(Outcome::BondLength);
             }
         }
-        if self.params.hard_core && d_ln_a < 0.0 {
-            // Heights are unchanged: only a shrinking box brings nodes closer.
-            let cells = CellList::new(mesh, self.params.l_min);
-            for i in 0..mesh.n_nodes() {
-                let p = mesh.position(i);
-                let skip = |j: u32| j as usize == i || mesh.bonded(i, j as usize);
-                if cells.any_within(mesh, &p, lo2, skip) {
-                    return Ok(Outcome::HardCore);
+        if self.params.hard_core && shrinking {
+            let cells = CellList::new(new, self.params.l_min);
+            for i in 0..new.n_nodes() {
+                let p = new.position(i);
+                let skip = |j: u32| j as usize == i || new.bonded(i, j as usize);
+                if cells.any_within(new, &p, lo2, skip) {
+                    return Some(Outcome::HardCore);
                 }
             }
         }
-        let particles = &self.energy.particles;
         if particles
             .iter()
-            .any(|q| q.first_node_in_core(mesh, &Vec3::from(q.center)).is_some())
+            .any(|q| q.first_node_in_core(new, &Vec3::from(q.center)).is_some())
         {
-            return Ok(Outcome::Wall);
+            return Some(Outcome::Wall);
         }
         let overlap = particles.iter().enumerate().any(|(k, q)| {
             particles[k + 1..].iter().any(|q2| {
-                let d = mesh.min_image(Vec3::from(q2.center) - Vec3::from(q.center));
+                let d = new.min_image(Vec3::from(q2.center) - Vec3::from(q.center));
                 d.norm() < q.radius + q2.radius
             })
         });
-        if overlap {
-            return Ok(Outcome::HardCore);
-        }
-        let carried = particles.iter().filter(|q| scales_with_box(q)).count();
-        let e_new = self.total_energy(trial, u)?;
-        let n = (mesh.n_nodes() + carried) as f64;
-        let kt = self.params.kt;
-        // −ΔF/kT of the move: energy, frame work and the (N+1) ln A_p measure
-        // (N counting the particles that scale with the box).
-        let work = tau * area * (d_ln_a.exp() - 1.0);
-        let de = e_new - e_old + work - kt * (n + 1.0) * d_ln_a;
-        Ok(if self.metropolis(de, 1.0) {
-            Outcome::Accepted
-        } else {
-            Outcome::Metropolis
-        })
+        overlap.then_some(Outcome::HardCore)
     }
 }
