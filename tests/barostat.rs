@@ -11,27 +11,14 @@ use flippy::spatial::min_nonbonded_distance;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+mod common;
+use common::blocked_mean;
+
 fn projected_area(m: &Membrane) -> f64 {
     match m.mesh().boundary() {
         Boundary::Periodic { lx, ly } => lx * ly,
         _ => unreachable!("periodic patches only"),
     }
-}
-
-/// Mean and its standard error from a correlated series by blocking: the
-/// largest naive error over the halving levels with ≥ 64 blocks.
-fn blocked_mean(x: &[f64]) -> (f64, f64) {
-    let mean = x.iter().sum::<f64>() / x.len() as f64;
-    let mut v: Vec<f64> = x.to_vec();
-    let mut best = 0.0f64;
-    while v.len() >= 64 {
-        let n = v.len() as f64;
-        let m = v.iter().sum::<f64>() / n;
-        let var = v.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / (n - 1.0);
-        best = best.max((var / n).sqrt());
-        v = v.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
-    }
-    (mean, best)
 }
 
 /// With the node positions frozen in scaled coordinates, the box scale s is

@@ -12,23 +12,8 @@ use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::collections::HashMap;
 
-/// Mean and its standard error from a correlated series by blocking
-/// (Flyvbjerg & Petersen 1989): halve the series repeatedly and take the
-/// largest naive error over the levels that still have ≥ 64 blocks (the
-/// plateau value, slightly conservative).
-fn blocked_mean(x: &[f64]) -> (f64, f64) {
-    let mean = x.iter().sum::<f64>() / x.len() as f64;
-    let mut v: Vec<f64> = x.to_vec();
-    let mut best = 0.0f64;
-    while v.len() >= 64 {
-        let n = v.len() as f64;
-        let m = v.iter().sum::<f64>() / n;
-        let var = v.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / (n - 1.0);
-        best = best.max((var / n).sqrt());
-        v = v.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
-    }
-    (mean, best)
-}
+mod common;
+use common::blocked_mean;
 
 /// (a) One free node in a harmonic trap: ⟨Δx²⟩ = ⟨Δy²⟩ = ⟨Δz²⟩ = kT/k.
 ///

@@ -1,6 +1,7 @@
 //! Set-up shared by the integration tests: a fresh scratch directory per
-//! test, `flippy run` of a script file, and the checkpoint round trip
-//! (periodic checkpoints, a resume from the first, the same output files).
+//! test, `flippy run` of a script file, the checkpoint round trip
+//! (periodic checkpoints, a resume from the first, the same output files),
+//! and the blocked mean of a correlated series the sampling tests compare.
 //!
 //! Each test file declares `mod common;` and uses the part it needs, so the
 //! rest is dead code in that file's crate.
@@ -101,4 +102,22 @@ pub fn resume_round_trip(script: &Path, dir: &Path, files: &[&str]) -> RoundTrip
         a,
         checkpoint,
     }
+}
+
+/// Mean and its standard error from a correlated series by blocking
+/// (Flyvbjerg & Petersen 1989): halve the series repeatedly and take the
+/// largest naive error over the levels that still have ≥ 64 blocks (the
+/// plateau value, slightly conservative).
+pub fn blocked_mean(x: &[f64]) -> (f64, f64) {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let mut v: Vec<f64> = x.to_vec();
+    let mut best = 0.0f64;
+    while v.len() >= 64 {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / (n - 1.0);
+        best = best.max((var / n).sqrt());
+        v = v.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
+    }
+    (mean, best)
 }
