@@ -10,9 +10,8 @@
 //! Prints per q bin the measured κq⁴·lx·ly·⟨|h_q|²⟩/kT (1 = continuum at the
 //! input κ) with its block error, and the frozen-lattice harmonic value.
 //! Env: N, A, KAPPA, EQUIL, SWEEPS, EVERY, STEP, SEED, NMAX, L_MAX, MODE.
-use flippy::analysis::planar_run::{projected_node_areas, HeightWeights};
+use flippy::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
 use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
-use flippy::analysis::spectrum::planar_height_spectrum;
 use flippy::analysis::stats::TimeSeries;
 use flippy::energy::Energy;
 use flippy::geometry::Membrane;
@@ -80,14 +79,8 @@ fn main() {
             _ => mc.sweep(&mut m).unwrap(),
         }
         if s >= burn && (s - burn).is_multiple_of(every) {
-            let pts: Vec<[f64; 3]> = m
-                .mesh()
-                .positions()
-                .iter()
-                .map(|p| [p.x, p.y, p.z])
-                .collect();
-            let w = projected_node_areas(m.mesh());
-            let modes = planar_height_spectrum(&pts, Some(&w), lx, ly, n_max);
+            let modes =
+                mesh_height_spectrum(m.mesh(), HeightWeights::ProjectedArea, n_max).unwrap();
             let mut sum = vec![(0.0, 0usize); n_bins];
             for md in modes.iter().filter(|md| md.is_independent()) {
                 let b = bin_of(md.q);

@@ -9,9 +9,8 @@
 //!
 //! Env: KAPPA, A, L_MAX, STEP, SEED, EQUIL, SWEEPS, EVERY, FEVERY,
 //! MODE (fluid = moves + flips, xyz = moves only).
-use flippy::analysis::planar_run::{projected_node_areas, HeightWeights};
+use flippy::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
 use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
-use flippy::analysis::spectrum::planar_height_spectrum;
 use flippy::analysis::stats::TimeSeries;
 use flippy::energy::Energy;
 use flippy::geometry::Membrane;
@@ -57,14 +56,8 @@ fn main() {
             mc.sweep(&mut m).unwrap();
         }
         if s % every == 0 {
-            let pts: Vec<[f64; 3]> = m
-                .mesh()
-                .positions()
-                .iter()
-                .map(|p| [p.x, p.y, p.z])
-                .collect();
-            let w = projected_node_areas(m.mesh());
-            let modes = planar_height_spectrum(&pts, Some(&w), lx, ly, n_max);
+            let modes =
+                mesh_height_spectrum(m.mesh(), HeightWeights::ProjectedArea, n_max).unwrap();
             let mut sum = vec![(0.0, 0usize); n_bins];
             for md in modes.iter().filter(|md| md.is_independent()) {
                 let b = bin_of(md.q);

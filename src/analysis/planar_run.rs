@@ -11,7 +11,7 @@
 
 use std::time::Instant;
 
-use super::spectrum::{fit_kappa_sigma, planar_height_spectrum, Fit, RadialBin};
+use super::spectrum::{fit_kappa_sigma, planar_height_spectrum, Fit, Mode, RadialBin};
 use super::stats::{autocorrelation_time, block_average, SOKAL_WINDOW_C};
 use crate::energy::{BendingScheme, Energy};
 use crate::geometry::Membrane;
@@ -120,6 +120,32 @@ impl PlanarSpectrum {
     }
 }
 
+/// The height modes of a periodic patch as it is now, in its current box:
+/// [`planar_height_spectrum`] of the node positions with `weights`. Errors on
+/// a mesh without a box, and on one folded over so far that its projected
+/// node areas sum to ≤ 0 (no height field to take the spectrum of).
+pub fn mesh_height_spectrum(
+    mesh: &Mesh,
+    weights: HeightWeights,
+    n_max: usize,
+) -> Result<Vec<Mode>, String> {
+    let Boundary::Periodic { lx, ly } = mesh.boundary() else {
+        return Err("needs a periodic patch (periodic_patch)".into());
+    };
+    let pts: Vec<[f64; 3]> = mesh.positions().iter().map(|p| [p.x, p.y, p.z]).collect();
+    let w = match weights {
+        HeightWeights::Uniform => None,
+        HeightWeights::ProjectedArea => {
+            let w = projected_node_areas(mesh);
+            if w.iter().sum::<f64>() <= 0.0 {
+                return Err("the patch has folded over (projected area ≤ 0)".into());
+            }
+            Some(w)
+        }
+    };
+    Ok(planar_height_spectrum(&pts, w.as_deref(), lx, ly, n_max))
+}
+
 /// Projected area of each node on the xy plane: a third of the signed
 /// projected area of each incident triangle (minimum image across the box).
 /// For a patch that does not fold over, the areas sum to `lx·ly`.
@@ -180,18 +206,12 @@ impl PlanarRun {
         // Per bin: q, mode count and the per-snapshot mean power.
         let mut keys: Vec<(f64, usize)> = Vec::new();
         let mut series: Vec<Vec<f64>> = Vec::new();
-        let mut pts = Vec::with_capacity(m.n_nodes());
         for _ in 0..self.samples {
             for _ in 0..self.every {
                 step(&mut mc, &mut m)?;
             }
-            pts.clear();
-            pts.extend(m.mesh().positions().iter().map(|p| [p.x, p.y, p.z]));
-            let w = match self.weights {
-                HeightWeights::Uniform => None,
-                HeightWeights::ProjectedArea => Some(projected_node_areas(m.mesh())),
-            };
-            let modes = planar_height_spectrum(&pts, w.as_deref(), lx, ly, self.n_max);
+            let modes = mesh_height_spectrum(m.mesh(), self.weights, self.n_max)
+                .map_err(|e| format!("planar spectrum run: {e}"))?;
             let mut snap: Vec<(f64, f64, usize)> = Vec::new();
             for md in modes.iter().filter(|md| md.is_independent()) {
                 match snap.iter_mut().find(|s| (s.0 - md.q).abs() <= 1e-9 * md.q) {

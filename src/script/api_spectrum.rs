@@ -11,8 +11,8 @@
 
 use super::convert::{err, Params, SResult};
 use super::handles::MeshHandle;
-use crate::analysis::planar_run::projected_node_areas;
-use crate::analysis::spectrum::{fit_kappa_sigma, planar_height_spectrum, RadialBin};
+use crate::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
+use crate::analysis::spectrum::{fit_kappa_sigma, RadialBin};
 use crate::analysis::stats::{block_average, integrated_autocorrelation_time};
 use crate::mesh::Boundary;
 use rhai::{Array, Dynamic, Engine, Map, INT};
@@ -95,20 +95,12 @@ fn new_spectrum(map: Map) -> SResult<SpectrumHandle> {
 /// area, each mode's power times the current lx·ly.
 fn add_snapshot(spec: &SpectrumHandle, mesh: &MeshHandle) -> SResult<()> {
     let m = mesh.read()?;
-    let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
-        return err("height_spectrum.add: needs a periodic patch (periodic_patch)");
-    };
-    let pts: Vec<[f64; 3]> = m
-        .mesh()
-        .positions()
-        .iter()
-        .map(|p| [p.x, p.y, p.z])
-        .collect();
-    let w = projected_node_areas(m.mesh());
-    if w.iter().sum::<f64>() <= 0.0 {
-        return err("height_spectrum.add: the patch has folded over (projected area ≤ 0)");
-    }
     let mut s = spec.0.borrow_mut();
+    let modes = mesh_height_spectrum(m.mesh(), HeightWeights::ProjectedArea, s.n_max)
+        .map_err(|e| format!("height_spectrum.add: {e}"))?;
+    let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
+        unreachable!("mesh_height_spectrum accepts periodic patches only")
+    };
     let first = *s.first_box.get_or_insert((lx, ly));
     if s.bin_width.is_none() && first != (lx, ly) {
         return err(format!(
@@ -117,7 +109,6 @@ fn add_snapshot(spec: &SpectrumHandle, mesh: &MeshHandle) -> SResult<()> {
             first.0, first.1
         ));
     }
-    let modes = planar_height_spectrum(&pts, Some(&w), lx, ly, s.n_max);
     // This snapshot's mean of lx·ly·|h_q|² per bin.
     let mut snap: Vec<(i64, f64, f64, usize)> = Vec::new();
     for md in modes.iter().filter(|md| md.is_independent()) {
