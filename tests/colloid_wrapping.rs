@@ -95,18 +95,23 @@ fn arched_patch(nx: usize, ny: usize, l: f64, squeeze: f64) -> (Mesh, f64, f64, 
     (mesh, lx, ly, h)
 }
 
-/// Wrapped-fraction series (one value per `every` sweeps) at reduced
-/// adhesion `w_tilde`.
-fn wrapping_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<f64> {
-    let (mesh, lx, ly, h) = arched_patch(NX, NY, 1.25, SQUEEZE);
-    let mut m = Membrane::new(mesh);
+/// The updater of a wrapping run: κ = KAPPA, a particle of core CORE and
+/// shell SHELL at reduced adhesion `w_tilde` centred at `(x, y)` a distance
+/// a + shell/2 below the membrane height `z_top` there (touching it from
+/// below), moving along z only; bond window [1, 1.6]. `frame_tension` adds
+/// box moves (|ln s| ≤ 0.002; a periodic patch only).
+fn wrapping_updater(
+    m: &Membrane,
+    [x, y, z_top]: [f64; 3],
+    w_tilde: f64,
+    frame_tension: Option<f64>,
+    seed: u64,
+) -> Updater {
     let a_eff = CORE + 0.5 * SHELL;
-    let w = 2.0 * KAPPA * w_tilde / (a_eff * a_eff);
-    // Under the top of the arch, touching it from below.
     let particle = Particle {
-        center: [0.5 * lx, 0.5 * ly, h - a_eff],
+        center: [x, y, z_top - a_eff],
         radius: CORE,
-        w,
+        w: 2.0 * KAPPA * w_tilde / (a_eff * a_eff),
         shell: SHELL,
         step: 0.05,
         axes: ParticleAxes::Z,
@@ -121,10 +126,21 @@ fn wrapping_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<f64>
         l_min: 1.0,
         l_max: 1.6,
         step: 0.15,
+        frame_tension,
+        box_step: 0.002,
         seed,
         ..McParams::default()
     };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
+    Updater::new(m, energy, params).unwrap()
+}
+
+/// Wrapped-fraction series (one value per `every` sweeps) at reduced
+/// adhesion `w_tilde`.
+fn wrapping_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<f64> {
+    let (mesh, lx, ly, h) = arched_patch(NX, NY, 1.25, SQUEEZE);
+    let mut m = Membrane::new(mesh);
+    // Under the top of the arch, touching it from below.
+    let mut mc = wrapping_updater(&m, [0.5 * lx, 0.5 * ly, h], w_tilde, None, seed);
     let mut out = Vec::new();
     for n in 0..sweeps / every {
         for _ in 0..every {
@@ -215,32 +231,7 @@ fn tensionless_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<(
     let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
         unreachable!()
     };
-    let a_eff = CORE + 0.5 * SHELL;
-    let w = 2.0 * KAPPA * w_tilde / (a_eff * a_eff);
-    let particle = Particle {
-        center: [0.5 * lx, 0.5 * ly, -a_eff],
-        radius: CORE,
-        w,
-        shell: SHELL,
-        step: 0.05,
-        axes: ParticleAxes::Z,
-    };
-    let energy = Energy {
-        kappa: Some(KAPPA),
-        particles: vec![particle],
-        ..Energy::default()
-    };
-    let params = McParams {
-        kt: 1.0,
-        l_min: 1.0,
-        l_max: 1.6,
-        step: 0.15,
-        frame_tension: Some(0.0),
-        box_step: 0.002,
-        seed,
-        ..McParams::default()
-    };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
+    let mut mc = wrapping_updater(&m, [0.5 * lx, 0.5 * ly, 0.0], w_tilde, Some(0.0), seed);
     let mut out = Vec::new();
     for n in 0..sweeps / every {
         for _ in 0..every {
