@@ -110,8 +110,9 @@ fn get_str(m: &Map, k: &str) -> String {
     m.get(k).map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// The function lowers and agrees bit for bit with the interpreter on every node.
-fn assert_agrees(defs: &str, name: &str, params: &str, per_node: bool) {
+/// [`compare`] for a function that must lower, with both sides failing on
+/// the same nodes (every check the other assertions start from).
+fn compare_lowered(defs: &str, name: &str, params: &str, per_node: bool) -> Map {
     let r = compare(defs, name, params, per_node);
     assert!(
         get_bool(&r, "lowered"),
@@ -123,6 +124,12 @@ fn assert_agrees(defs: &str, name: &str, params: &str, per_node: bool) {
         0,
         "`{name}`: one side failed where the other did not"
     );
+    r
+}
+
+/// The function lowers and agrees bit for bit with the interpreter on every node.
+fn assert_agrees(defs: &str, name: &str, params: &str, per_node: bool) {
+    let r = compare_lowered(defs, name, params, per_node);
     assert_eq!(
         get_int(&r, "errors"),
         0,
@@ -596,17 +603,7 @@ fn the_paper_energy_lowers_to_a_short_program() {
 
 /// The function lowers and fails on every node on both sides; the native error names `needle`.
 fn assert_both_fail(defs: &str, name: &str, needle: &str) {
-    let r = compare(defs, name, "#{}", true);
-    assert!(
-        get_bool(&r, "lowered"),
-        "`{name}` did not lower: {}",
-        get_str(&r, "reason")
-    );
-    assert_eq!(
-        get_int(&r, "error_mismatches"),
-        0,
-        "`{name}`: one side failed where the other did not"
-    );
+    let r = compare_lowered(defs, name, "#{}", true);
     assert!(get_int(&r, "errors") > 0, "`{name}` did not fail");
     let e = get_str(&r, "first_error");
     assert!(
