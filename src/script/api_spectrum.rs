@@ -48,7 +48,7 @@ impl Spectrum {
     /// Radial bins: mean q, mean power, block-averaged error, mode count per
     /// snapshot; bins missing from some snapshots are averaged over those
     /// they appear in.
-    fn binned(&self) -> Vec<(RadialBin, f64)> {
+    fn binned(&self) -> Vec<RadialBin> {
         self.bins
             .iter()
             .map(|(_, sum_q, count, series)| {
@@ -59,11 +59,7 @@ impl Spectrum {
                     b.mean
                 };
                 let per_snapshot = (*count as f64 / series.len() as f64).round() as usize;
-                let tau = integrated_autocorrelation_time(series);
-                (
-                    (sum_q / *count as f64, b.mean, se, per_snapshot.max(1)),
-                    tau,
-                )
+                (sum_q / *count as f64, b.mean, se, per_snapshot.max(1))
             })
             .collect()
     }
@@ -137,10 +133,12 @@ fn add_snapshot(spec: &SpectrumHandle, mesh: &MeshHandle) -> SResult<()> {
 }
 
 fn bins(spec: &SpectrumHandle) -> Array {
-    spec.0
-        .borrow()
-        .binned()
+    let s = spec.0.borrow();
+    // The autocorrelation time is for the reader; the fit does not need it.
+    let taus = s.bins.iter().map(|b| integrated_autocorrelation_time(&b.3));
+    s.binned()
         .into_iter()
+        .zip(taus)
         .map(|((q, mean, se, count), tau)| {
             let mut b = Map::new();
             b.insert("q".into(), q.into());
@@ -165,8 +163,7 @@ fn fit(spec: &SpectrumHandle, map: Map) -> SResult<Map> {
         ));
     }
     // The bins already hold lx·ly·|h_q|²: fit with unit area.
-    let binned: Vec<RadialBin> = s.binned().into_iter().map(|(b, _)| b).collect();
-    let f = fit_kappa_sigma(&binned, kt, 1.0, q_max);
+    let f = fit_kappa_sigma(&s.binned(), kt, 1.0, q_max);
     if !f.kappa.is_finite() {
         return err(format!(
             "height_spectrum.fit: fewer than two usable bins below q_max = {q_max}"
