@@ -10,7 +10,7 @@
 //! Prints per q bin the measured κq⁴·lx·ly·⟨|h_q|²⟩/kT (1 = continuum at the
 //! input κ) with its block error, and the frozen-lattice harmonic value.
 //! Env: N, A, KAPPA, EQUIL, SWEEPS, EVERY, STEP, SEED, NMAX, L_MAX, MODE.
-use flippy::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
+use flippy::analysis::planar_run::HeightWeights;
 use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
 use flippy::analysis::stats::TimeSeries;
 use flippy::energy::Energy;
@@ -21,7 +21,7 @@ use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 mod common;
-use common::env;
+use common::{env, push_scaled_spectrum};
 
 fn main() {
     let n: usize = env("N", 24);
@@ -79,21 +79,7 @@ fn main() {
             _ => mc.sweep(&mut m).unwrap(),
         }
         if s >= burn && (s - burn).is_multiple_of(every) {
-            let modes =
-                mesh_height_spectrum(m.mesh(), HeightWeights::ProjectedArea, n_max).unwrap();
-            let mut sum = vec![(0.0, 0usize); n_bins];
-            for md in modes.iter().filter(|md| md.is_independent()) {
-                let b = bin_of(md.q);
-                if b < n_bins {
-                    sum[b].0 += kappa * md.q.powi(4) * lx * ly * md.power;
-                    sum[b].1 += 1;
-                }
-            }
-            for (b, (x, c)) in sum.iter().enumerate() {
-                if *c > 0 {
-                    series[b].push(x / *c as f64);
-                }
-            }
+            push_scaled_spectrum(m.mesh(), kappa, n_max, bin_of, &mut series);
         }
     }
     if tried > 0 {

@@ -9,7 +9,7 @@
 //!
 //! Env: KAPPA, A, L_MAX, STEP, SEED, EQUIL, SWEEPS, EVERY, FEVERY,
 //! MODE (fluid = moves + flips, xyz = moves only).
-use flippy::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
+use flippy::analysis::planar_run::HeightWeights;
 use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
 use flippy::analysis::stats::TimeSeries;
 use flippy::energy::Energy;
@@ -17,7 +17,7 @@ use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
 use flippy::mesh::{periodic_patch, Boundary};
 mod common;
-use common::env;
+use common::{env, push_scaled_spectrum};
 fn main() {
     let a: f64 = env("A", 1.3);
     let kappa: f64 = env("KAPPA", 20.0);
@@ -56,21 +56,7 @@ fn main() {
             mc.sweep(&mut m).unwrap();
         }
         if s % every == 0 {
-            let modes =
-                mesh_height_spectrum(m.mesh(), HeightWeights::ProjectedArea, n_max).unwrap();
-            let mut sum = vec![(0.0, 0usize); n_bins];
-            for md in modes.iter().filter(|md| md.is_independent()) {
-                let b = bin_of(md.q);
-                if b < n_bins {
-                    sum[b].0 += kappa * md.q.powi(4) * lx * ly * md.power;
-                    sum[b].1 += 1;
-                }
-            }
-            for (b, (x, c)) in sum.iter().enumerate() {
-                if *c > 0 {
-                    series[b].push(x / *c as f64);
-                }
-            }
+            push_scaled_spectrum(m.mesh(), kappa, n_max, bin_of, &mut series);
         }
         if s % fevery == fevery - 1 {
             let mut f = m.clone();

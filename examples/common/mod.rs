@@ -9,3 +9,35 @@ pub fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
         .and_then(|s| s.parse().ok())
         .unwrap_or(d)
 }
+
+/// Add one snapshot of a periodic patch's height spectrum to per-bin series
+/// of κq⁴·lx·ly·|h_q|²/kT at kT = 1 (1 = the continuum at `kappa`), bin `b`
+/// holding the modes with `bin_of(q) == b`; each series gets the mean over
+/// its bin's modes. Used by the examples that compare a thermal spectrum
+/// with the frozen lattice's, bin by bin.
+#[allow(dead_code)]
+pub fn push_scaled_spectrum(
+    mesh: &flippy::mesh::Mesh,
+    kappa: f64,
+    n_max: usize,
+    bin_of: impl Fn(f64) -> usize,
+    series: &mut [flippy::analysis::stats::TimeSeries],
+) {
+    use flippy::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
+    let flippy::mesh::Boundary::Periodic { lx, ly } = mesh.boundary() else {
+        panic!("push_scaled_spectrum: needs a periodic patch")
+    };
+    let modes = mesh_height_spectrum(mesh, HeightWeights::ProjectedArea, n_max).unwrap();
+    let mut sum = vec![(0.0, 0usize); series.len()];
+    for md in modes.iter().filter(|md| md.is_independent()) {
+        if let Some(s) = sum.get_mut(bin_of(md.q)) {
+            s.0 += kappa * md.q.powi(4) * lx * ly * md.power;
+            s.1 += 1;
+        }
+    }
+    for (ts, (x, c)) in series.iter_mut().zip(sum) {
+        if c > 0 {
+            ts.push(x / c as f64);
+        }
+    }
+}
