@@ -164,6 +164,21 @@ fn wrapping_series(w_tilde: f64, sweeps: u64, every: u64, seed: u64) -> Vec<f64>
     out
 }
 
+/// The two test points' tolerances (see the module doc): at w̃ = 0.5 the
+/// wrapped fraction stays below 0.25, at w̃ = 2 it is above 0.5.
+fn assert_test_points(means: &[f64]) {
+    assert!(
+        means[0] < 0.25,
+        "w̃ = 0.5 should stay (nearly) unwrapped, got {:.3}",
+        means[0]
+    );
+    assert!(
+        means[1] > 0.5,
+        "w̃ = 2 should be mostly wrapped, got {:.3}",
+        means[1]
+    );
+}
+
 /// Mean of the last quarter of a series.
 fn late_mean(s: &[f64]) -> f64 {
     let tail = &s[3 * s.len() / 4..];
@@ -187,16 +202,7 @@ fn wrapping_transition_sits_at_reduced_adhesion_one() {
         means.push(f);
     }
     eprintln!("runtime {:.0} s", start.elapsed().as_secs_f64());
-    assert!(
-        means[0] < 0.25,
-        "w̃ = 0.5 should stay (nearly) unwrapped, got {:.3}",
-        means[0]
-    );
-    assert!(
-        means[1] > 0.5,
-        "w̃ = 2 should be mostly wrapped, got {:.3}",
-        means[1]
-    );
+    assert_test_points(&means);
 }
 
 /// The wrapped fraction across the transition (a measurement for the
@@ -288,14 +294,5 @@ fn wrapping_on_a_tensionless_periodic_membrane() {
         means.push(f);
     }
     eprintln!("runtime {:.0} s", start.elapsed().as_secs_f64());
-    assert!(
-        means[0] < 0.25,
-        "w̃ = 0.5 should stay (nearly) unwrapped, got {:.3}",
-        means[0]
-    );
-    assert!(
-        means[1] > 0.5,
-        "w̃ = 2 should be mostly wrapped, got {:.3}",
-        means[1]
-    );
+    assert_test_points(&means);
 }
