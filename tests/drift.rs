@@ -32,7 +32,7 @@ fn drift(m: &Membrane) -> f64 {
 /// Nodes whose cached geometry is not bit-identical to a fresh computation.
 fn stale_nodes(m: &Membrane) -> usize {
     (0..m.n_nodes())
-        .filter(|&i| *m.node(i) != node_geometry(m.mesh(), i, None))
+        .filter(|&i| m.node(i) != node_geometry(m.mesh(), i, None))
         .count()
 }
 

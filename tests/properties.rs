@@ -142,7 +142,7 @@ fn check(m: &Membrane, hard_core: bool, step: usize, what: &Op) -> Result<(), St
         .map_err(|e| format!("{at}: validate: {e}"))?;
     for i in 0..m.n_nodes() {
         let fresh = node_geometry(m.mesh(), i, None);
-        if !same_bits(m.node(i), &fresh) {
+        if !same_bits(&m.node(i), &fresh) {
             return Err(format!(
                 "{at}: node {i} cache {:?} differs from scratch {fresh:?}",
                 m.node(i)

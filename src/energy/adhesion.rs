@@ -90,7 +90,7 @@ impl Particle {
         let mesh = m.mesh();
         (0..m.n_nodes())
             .filter(|&i| self.contact_at(mesh, c, &mesh.position(i)) == Contact::Shell)
-            .map(|i| m.node(i).area)
+            .map(|i| m.node_area(i))
             .sum()
     }
 
@@ -151,7 +151,7 @@ pub fn nodes_energy(
     for n in nodes {
         // Nodes never sit inside a core (moves into one are rejected).
         let s = adhesion_weight(particles, mesh, &mesh.position(n)).unwrap_or(0.0);
-        e += s * m.node(n).area;
+        e += s * m.node_area(n);
     }
     e
 }
@@ -164,7 +164,7 @@ pub fn move_delta(particles: &[Particle], m: &Membrane, pv: &MovePreview) -> f64
     let mesh = m.mesh();
     let i = pv.node();
     let mut de = 0.0;
-    for (n, g) in pv.geometry() {
+    for (n, area) in pv.areas() {
         let (old_w, new_w) = if n == i {
             let old = adhesion_weight(particles, mesh, &mesh.position(n)).unwrap_or(0.0);
             let new = adhesion_weight(particles, mesh, &pv.position()).unwrap_or(0.0);
@@ -173,7 +173,7 @@ pub fn move_delta(particles: &[Particle], m: &Membrane, pv: &MovePreview) -> f64
             let s = adhesion_weight(particles, mesh, &mesh.position(n)).unwrap_or(0.0);
             (s, s)
         };
-        de += new_w * g.area - old_w * m.node(n).area;
+        de += new_w * area - old_w * m.node_area(n);
     }
     de
 }
@@ -183,9 +183,9 @@ pub fn move_delta(particles: &[Particle], m: &Membrane, pv: &MovePreview) -> f64
 pub fn flip_delta(particles: &[Particle], m: &Membrane, pv: &FlipPreview) -> f64 {
     let mesh = m.mesh();
     let mut de = 0.0;
-    for (n, g) in pv.geometry() {
+    for (n, area) in pv.areas() {
         let s = adhesion_weight(particles, mesh, &mesh.position(n)).unwrap_or(0.0);
-        de += s * (g.area - m.node(n).area);
+        de += s * (area - m.node_area(n));
     }
     de
 }

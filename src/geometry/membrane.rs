@@ -11,8 +11,8 @@
 //! order, the caches stay bit-identical to [`node_geometry`] at every moment.
 
 use super::node::{
-    for_each_corner, is_periodic, node_geometry, slot_count, triangle_at, triangle_pair_at, Corner,
-    CornerSum, NodeGeom,
+    fold_crosses, for_each_corner, is_periodic, node_geometry, node_normal, slot_count,
+    triangle_at, triangle_pair_at, Corner, CornerSum, Cross, NodeCache, NodeGeom,
 };
 use super::slab::CornerSlab;
 use crate::mesh::{FlipRecord, FlipTopology, Mesh, Ring, Vec3};
@@ -32,19 +32,19 @@ pub struct Totals {
 
 impl Totals {
     #[inline(always)]
-    fn add_node(&mut self, g: &NodeGeom, h: f64, sign: f64) {
+    fn add_node(&mut self, g: &NodeCache, sign: f64) {
         self.area += sign * g.area;
         self.volume += sign * g.volume;
         self.unit_bending += sign * g.unit_bending;
-        self.helfrich += sign * h;
+        self.helfrich += sign * g.helf;
     }
 
     /// Add the change of one node from `old` to `new` (always in this order,
     /// so every path rounds the same way).
     #[inline(always)]
-    fn add_change(&mut self, old: (&NodeGeom, f64), new: (&NodeGeom, f64)) {
-        self.add_node(old.0, old.1, -1.0);
-        self.add_node(new.0, new.1, 1.0);
+    fn add_change(&mut self, old: &NodeCache, new: &NodeCache) {
+        self.add_node(old, -1.0);
+        self.add_node(new, 1.0);
     }
 
     #[inline(always)]
@@ -63,9 +63,7 @@ struct NodeSlices<'a> {
     rings: &'a [Ring],
     frame: &'a [bool],
     corners: &'a CornerSlab,
-    geom: &'a [NodeGeom],
-    helf: &'a [f64],
-    c0: &'a [f64],
+    cache: &'a [NodeCache],
 }
 
 impl<'a> NodeSlices<'a> {
@@ -76,9 +74,7 @@ impl<'a> NodeSlices<'a> {
             rings: &m.mesh.rings[..n],
             frame: &m.mesh.frame[..n],
             corners: &m.corners,
-            geom: &m.geom[..n],
-            helf: &m.helf[..n],
-            c0: &m.c0[..n],
+            cache: &m.cache[..n],
         }
     }
 }
@@ -93,8 +89,7 @@ const NO_SLOT: u32 = u32::MAX;
 struct NeighbourUpdate {
     node: u32,
     slots: [u32; 2],
-    geom: NodeGeom,
-    helf: f64,
+    geom: NodeCache,
 }
 
 /// A node move computed but not applied ([`Membrane::preview_move`]); what
@@ -113,9 +108,10 @@ pub struct MovePreview {
     own: Vec<Corner>,
     before: Vec<Corner>,
     after: Vec<Corner>,
+    /// Per slot `k`, the new cross of triangle k (shared by its three corners).
+    cross: Vec<Cross>,
     n_own: usize,
-    own_geom: NodeGeom,
-    own_helf: f64,
+    own_geom: NodeCache,
     ring: Vec<NeighbourUpdate>,
     n_ring: usize,
 }
@@ -151,12 +147,12 @@ impl MovePreview {
         std::iter::once(self.node).chain(self.ring[..self.n_ring].iter().map(|u| u.node as usize))
     }
 
-    /// New geometry of the touched nodes, in the order of [`MovePreview::touched`].
-    pub fn geometry(&self) -> impl Iterator<Item = (usize, &NodeGeom)> + '_ {
-        std::iter::once((self.node, &self.own_geom)).chain(
+    /// New areas of the touched nodes, in the order of [`MovePreview::touched`].
+    pub fn areas(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        std::iter::once((self.node, self.own_geom.area)).chain(
             self.ring[..self.n_ring]
                 .iter()
-                .map(|u| (u.node as usize, &u.geom)),
+                .map(|u| (u.node as usize, u.geom.area)),
         )
     }
 }
@@ -179,8 +175,9 @@ struct FlipNode {
     at: usize,
     /// Remove: `[merged slot, unused]`; Insert: `[slot at - 1, slot at]`.
     corners: [Corner; 2],
-    geom: NodeGeom,
-    helf: f64,
+    /// The crosses of the same slots.
+    crosses: [Cross; 2],
+    geom: NodeCache,
 }
 
 /// A flip computed but not applied ([`Membrane::preview_flip`]); what
@@ -194,9 +191,9 @@ pub struct FlipPreview {
 }
 
 impl FlipPreview {
-    /// New geometry of the flip's four nodes (i, j, k, l).
-    pub fn geometry(&self) -> impl Iterator<Item = (usize, &NodeGeom)> + '_ {
-        self.nodes.iter().map(|f| (f.node, &f.geom))
+    /// New areas of the flip's four nodes (i, j, k, l).
+    pub fn areas(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.nodes.iter().map(|f| (f.node, f.geom.area))
     }
 }
 
@@ -205,10 +202,12 @@ impl FlipPreview {
 pub struct MoveUndo {
     moved: Option<(usize, Vec3)>,
     flip: Option<FlipRecord>,
-    saved: Vec<(u32, NodeGeom, f64)>,
-    /// (node, start, length) of each saved corner list in `corner_buf`.
+    saved: Vec<(u32, NodeCache)>,
+    /// (node, start, length) of each saved corner list in `corner_buf` (and
+    /// its crosses in `cross_buf`).
     saved_corners: Vec<(u32, u32, u32)>,
     corner_buf: Vec<Corner>,
+    cross_buf: Vec<Cross>,
     move_preview: MovePreview,
     flip_preview: FlipPreview,
     old_totals: Totals,
@@ -232,8 +231,8 @@ impl MoveUndo {
 #[derive(Debug, Clone)]
 pub struct Membrane {
     pub(super) mesh: Mesh,
-    geom: Vec<NodeGeom>,
-    helf: Vec<f64>,
+    /// Per node, what updates read and write (c0 included, a copy of `c0`).
+    cache: Vec<NodeCache>,
     c0: Vec<f64>,
     /// Per node, the corners of its ring slots in ring order.
     corners: CornerSlab,
@@ -251,8 +250,7 @@ impl Membrane {
         let n = mesh.n_nodes();
         let mut m = Membrane {
             mesh,
-            geom: vec![NodeGeom::default(); n],
-            helf: vec![0.0; n],
+            cache: vec![NodeCache::default(); n],
             c0: vec![0.0; n],
             corners: CornerSlab::default(),
             totals: Totals::default(),
@@ -273,17 +271,36 @@ impl Membrane {
         self.mesh.n_nodes()
     }
 
-    /// Geometry of node `i`. Panics if area/volume-only updates left the
-    /// caches out of date: call [`Membrane::refresh`] first.
-    pub fn node(&self, i: usize) -> &NodeGeom {
+    /// Geometry of node `i` (its normal folded from the slot crosses, with
+    /// the bits a recompute gives). Panics if area/volume-only updates left
+    /// the caches out of date: call [`Membrane::refresh`] first.
+    pub fn node(&self, i: usize) -> NodeGeom {
         self.assert_fresh();
-        &self.geom[i]
+        self.cache[i].geometry(self.normal_of(i))
     }
 
-    /// All node geometry (see [`Membrane::node`] on staleness).
-    pub fn nodes(&self) -> &[NodeGeom] {
+    /// All node geometry, in node order (see [`Membrane::node`] on staleness).
+    pub fn nodes(&self) -> Vec<NodeGeom> {
+        (0..self.n_nodes()).map(|i| self.node(i)).collect()
+    }
+
+    /// Mixed-Voronoi area of node `i` (what [`Membrane::node`] gives, without
+    /// folding the normal; see there on staleness).
+    #[inline]
+    pub fn node_area(&self, i: usize) -> f64 {
         self.assert_fresh();
-        &self.geom
+        self.cache[i].area
+    }
+
+    /// Node `i`'s area-weighted normal: from the cached slot crosses if
+    /// they are kept (some c0 ≠ 0), else recomputed (the same bits).
+    #[inline]
+    fn normal_of(&self, i: usize) -> Vec3 {
+        if self.corners.has_crosses() {
+            fold_crosses(self.corners.crosses(i))
+        } else {
+            node_normal(&self.mesh, i)
+        }
     }
 
     #[inline]
@@ -307,7 +324,7 @@ impl Membrane {
     /// Helfrich energy density sum term of node `i` (per unit κ).
     pub fn node_helfrich(&self, i: usize) -> f64 {
         self.assert_fresh();
-        self.helf[i]
+        self.cache[i].helf
     }
 
     /// Global sums, kept current incrementally. After area/volume-only
@@ -345,10 +362,17 @@ impl Membrane {
     /// Set the spontaneous curvature of node `i` (updates energies and sums).
     pub fn set_c0(&mut self, i: usize, c0: f64) {
         self.refresh();
+        let old = self.cache[i].helf;
         self.c0[i] = c0;
-        let h = self.geom[i].helfrich(c0);
-        self.totals.helfrich += h - self.helf[i];
-        self.helf[i] = h;
+        if c0 != 0.0 && !self.corners.has_crosses() {
+            // From now on updates read normals: keep the slot crosses.
+            self.recompute_nodes();
+        }
+        let h = self.node(i).helfrich(c0);
+        let g = &mut self.cache[i];
+        self.totals.helfrich += h - old;
+        g.helf = h;
+        g.c0 = c0;
         self.generation += 1;
     }
 
@@ -384,17 +408,25 @@ impl Membrane {
     fn recompute_nodes(&mut self) {
         self.stale = false;
         let mesh = &self.mesh;
-        self.corners
-            .lay_out((0..mesh.n_nodes()).map(|i| slot_count(mesh, i)));
+        // Only Helfrich terms with c0 ≠ 0 read normals during updates.
+        let keep_crosses = self.c0.iter().any(|&c| c != 0.0);
+        self.corners.lay_out(
+            (0..mesh.n_nodes()).map(|i| slot_count(mesh, i)),
+            keep_crosses,
+        );
         for i in 0..self.n_nodes() {
-            let mut slots = self.corners.node_mut(i).iter_mut();
             let mut s = CornerSum::default();
-            for_each_corner(&self.mesh, i, None, |c| {
+            let (mut k, corners) = (0, &mut self.corners);
+            for_each_corner(&self.mesh, i, None, |c, x| {
                 s.add(&c);
-                *slots.next().expect("one corner per slot") = c;
+                corners.set(i, k, c, x);
+                k += 1;
             });
-            self.geom[i] = s.finish(self.mesh.ring_closed(i));
-            self.helf[i] = self.geom[i].helfrich(self.c0[i]);
+            let g = &mut self.cache[i];
+            *g = s.finish(self.mesh.ring_closed(i), self.c0[i]);
+            if g.c0 != 0.0 {
+                g.set_spontaneous(fold_crosses(self.corners.crosses(i)));
+            }
         }
     }
 
@@ -426,8 +458,8 @@ impl Membrane {
     /// The sums of the node caches, always in node order.
     fn node_sums(&self) -> Totals {
         let mut t = Totals::default();
-        for (g, &h) in self.geom.iter().zip(&self.helf) {
-            t.add_node(g, h, 1.0);
+        for g in &self.cache {
+            t.add_node(g, 1.0);
         }
         t
     }
@@ -438,7 +470,15 @@ impl Membrane {
         let mut t = Totals::default();
         for i in 0..self.n_nodes() {
             let g = node_geometry(&self.mesh, i, None);
-            t.add_node(&g, g.helfrich(self.c0[i]), 1.0);
+            let c = NodeCache {
+                area: g.area,
+                volume: g.volume,
+                unit_bending: g.unit_bending,
+                helf: g.helfrich(self.c0[i]),
+                c0: self.c0[i],
+                curvature: g.curvature,
+            };
+            t.add_node(&c, 1.0);
         }
         t
     }
@@ -447,8 +487,11 @@ impl Membrane {
     /// bit-identical to a recompute from scratch (for tests).
     pub fn caches_match_scratch(&self) -> bool {
         (0..self.n_nodes()).all(|i| {
-            let mut fresh = Vec::new();
-            for_each_corner(&self.mesh, i, None, |c| fresh.push(c));
+            let (mut fresh, mut fresh_x) = (Vec::new(), Vec::new());
+            for_each_corner(&self.mesh, i, None, |c, x| {
+                fresh.push(c);
+                fresh_x.push(x);
+            });
             let g = node_geometry(&self.mesh, i, None);
             let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
             let same_v = |a: &Vec3, b: &Vec3| (0..3).all(|k| same(a[k], b[k]));
@@ -459,15 +502,23 @@ impl Membrane {
                         .flatten()
                         .zip(b.0.iter().flatten())
                         .all(|(&x, &y)| same(x, y))
-                });
-            let c = &self.geom[i];
+                })
+                && (!self.corners.has_crosses()
+                    || fresh_x
+                        .iter()
+                        .flatten()
+                        .zip(self.corners.crosses(i).iter().flatten())
+                        .all(|(&x, &y)| same(x, y)));
+            let c = &self.cache[i];
+            let n = self.node(i);
             corners_same
                 && same(g.area, c.area)
                 && same(g.volume, c.volume)
                 && same(g.unit_bending, c.unit_bending)
                 && same_v(&g.curvature, &c.curvature)
-                && same_v(&g.normal, &c.normal)
-                && same(g.helfrich(self.c0[i]), self.helf[i])
+                && same_v(&g.normal, &n.normal)
+                && same(g.helfrich(self.c0[i]), c.helf)
+                && same(self.c0[i], c.c0)
         })
     }
 
@@ -477,17 +528,21 @@ impl Membrane {
         undo.saved.clear();
         undo.saved_corners.clear();
         undo.corner_buf.clear();
+        undo.cross_buf.clear();
         undo.old_totals = self.totals;
         undo.delta = Totals::default();
     }
 
     /// Save node `n`'s geometry and corners for [`Membrane::revert`].
     fn save_node(&self, n: usize, undo: &mut MoveUndo) {
-        undo.saved.push((n as u32, self.geom[n], self.helf[n]));
+        undo.saved.push((n as u32, self.cache[n]));
         let cs = self.corners.node(n);
         undo.saved_corners
             .push((n as u32, undo.corner_buf.len() as u32, cs.len() as u32));
         undo.corner_buf.extend_from_slice(cs);
+        if self.corners.has_crosses() {
+            undo.cross_buf.extend_from_slice(self.corners.crosses(n));
+        }
     }
 
     /// Tentatively move node `i` to `p`: updates the node, its ring and the
@@ -537,12 +592,14 @@ impl Membrane {
             for cs in [&mut pv.own, &mut pv.before, &mut pv.after] {
                 cs.resize(v, Corner::default());
             }
+            pv.cross.resize(v, Cross::default());
         }
         pv.n_ring = v;
         // Each of i's triangles once: i's corner, and the corners of its other
         // two nodes, which are the slots of those neighbours next to i.
         let count = slot_count(mesh, i);
         pv.n_own = count;
+        let crosses = self.corners.has_crosses();
         let tri = |k: usize| {
             let k1 = if k + 1 == v { 0 } else { k + 1 };
             let (a, b) = (ring[k], ring[k1]);
@@ -553,58 +610,71 @@ impl Membrane {
         };
         // Two triangles at a time (one per lane), then the odd one.
         let pairs = count / 2;
-        let (own2, before2, after2) = (
+        let (own2, before2, after2, cross2) = (
             pv.own[..2 * pairs].chunks_exact_mut(2),
             pv.before[..2 * pairs].chunks_exact_mut(2),
             pv.after[..2 * pairs].chunks_exact_mut(2),
+            pv.cross[..2 * pairs].chunks_exact_mut(2),
         );
-        for (p, ((o, b), a)) in own2.zip(before2).zip(after2).enumerate() {
+        for (p, (((o, b), a), x)) in own2.zip(before2).zip(after2).zip(cross2).enumerate() {
             let ((ids0, pos0), (ids1, pos1)) = (tri(2 * p), tri(2 * p + 1));
             let ([o0, o1], [b0, b1], [a0, a1]) = (o, b, a) else {
                 unreachable!("chunks of two")
             };
-            triangle_pair_at::<P>(
+            let xs = triangle_pair_at::<P>(
                 mesh,
                 [ids0, ids1],
                 [pos0, pos1],
                 [[o0, b0, a0], [o1, b1, a1]],
             );
+            // Crosses are read only where they are kept (some c0 ≠ 0).
+            if crosses {
+                x.copy_from_slice(&xs);
+            }
         }
         if count % 2 == 1 {
             let k = count - 1;
             let (ids, pos) = tri(k);
-            triangle_at::<P>(
+            let x = triangle_at::<P>(
                 mesh,
                 ids,
                 pos,
                 [&mut pv.own[k], &mut pv.before[k], &mut pv.after[k]],
             );
+            if crosses {
+                pv.cross[k] = x;
+            }
         }
         let mut s = CornerSum::default();
         s.add_all(&pv.own[..count]);
-        pv.own_geom = s.finish(mesh.ring_closed(i));
-        pv.own_helf = pv.own_geom.helfrich(self.c0[i]);
-        pv.delta
-            .add_change((&self.geom[i], self.helf[i]), (&pv.own_geom, pv.own_helf));
+        pv.own_geom = s.finish(mesh.ring_closed(i), self.cache[i].c0);
+        if pv.own_geom.c0 != 0.0 {
+            pv.own_geom
+                .set_spontaneous(fold_crosses(&pv.cross[..count]));
+        }
+        pv.delta.add_change(&self.cache[i], &pv.own_geom);
         let nodes = NodeSlices::of(self);
         let (before, after) = (&pv.before[..v], &pv.after[..v]);
+        let cross = &pv.cross[..v];
         for (q, (&j, u)) in ring.iter().zip(pv.ring.iter_mut()).enumerate() {
             let j = j as usize;
-            self.neighbour_after_move(&nodes, j, i, neighbour_corners(before, after, q, v), u);
-            pv.delta
-                .add_change((&nodes.geom[j], nodes.helf[j]), (&u.geom, u.helf));
+            let new = neighbour_corners(before, after, q, v);
+            Self::neighbour_after_move(&nodes, j, i, new, cross, q, u);
+            pv.delta.add_change(&nodes.cache[j], &u.geom);
         }
     }
 
-    /// Neighbour `j`'s new geometry when its neighbour `i` moves, from its
-    /// two new corners `new` (before and after i).
+    /// Neighbour `j` (at index `q` of i's ring) and its new geometry when
+    /// its neighbour `i` moves, from its two new corners `new` (before and
+    /// after i) and the moved node's new triangle crosses `cross`.
     #[inline(always)]
     fn neighbour_after_move(
-        &self,
         nodes: &NodeSlices,
         j: usize,
         i: usize,
         new: [&Corner; 2],
+        cross: &[Cross],
+        q_in_i: usize,
         u: &mut NeighbourUpdate,
     ) {
         let rj = &nodes.rings[j];
@@ -642,30 +712,64 @@ impl Membrane {
             };
             sum.add(c);
         }
-        u.geom = sum.finish(closed);
-        u.helf = u.geom.helfrich(nodes.c0[j]);
+        u.geom = sum.finish(closed, nodes.cache[j].c0);
+        if u.geom.c0 != 0.0 {
+            // The same substitution for the crosses, whose new values are
+            // those of triangles q and q − 1 of i's ring.
+            let v = cross.len();
+            let new = [
+                &cross[q_in_i],
+                &cross[if q_in_i == 0 { v - 1 } else { q_in_i - 1 }],
+            ];
+            let old = nodes.corners.crosses(j);
+            u.geom
+                .set_spontaneous(fold_crosses(old.iter().enumerate().map(|(k, x)| {
+                    if k == s0 {
+                        new[0]
+                    } else if k == s1 {
+                        new[1]
+                    } else {
+                        x
+                    }
+                })));
+        }
     }
 
     /// Commit a previewed move (the membrane must not have changed since the preview).
     pub fn commit_move(&mut self, pv: &MovePreview) {
         let i = pv.node;
         self.mesh.pos[i] = pv.pos;
+        let crosses = self.corners.has_crosses();
         self.corners
             .node_mut(i)
             .copy_from_slice(&pv.own[..pv.n_own]);
-        self.geom[i] = pv.own_geom;
-        self.helf[i] = pv.own_helf;
-        for (q, u) in pv.ring[..pv.n_ring].iter().enumerate() {
+        if crosses {
+            self.corners
+                .crosses_mut(i)
+                .copy_from_slice(&pv.cross[..pv.n_own]);
+        }
+        self.cache[i] = pv.own_geom;
+        let v = pv.n_ring;
+        for (q, u) in pv.ring[..v].iter().enumerate() {
             let n = u.node as usize;
             let cs = self.corners.node_mut(n);
-            let new = neighbour_corners(&pv.before, &pv.after, q, pv.n_ring);
+            let new = neighbour_corners(&pv.before, &pv.after, q, v);
             for (&s, c) in u.slots.iter().zip(new) {
                 if s != NO_SLOT {
                     cs[s as usize] = *c;
                 }
             }
-            self.geom[n] = u.geom;
-            self.helf[n] = u.helf;
+            if crosses {
+                // Slot before i: triangle q of i's ring; after i: triangle q − 1.
+                let xs = self.corners.crosses_mut(n);
+                let new_x = [&pv.cross[q], &pv.cross[if q == 0 { v - 1 } else { q - 1 }]];
+                for (&s, x) in u.slots.iter().zip(new_x) {
+                    if s != NO_SLOT {
+                        xs[s as usize] = *x;
+                    }
+                }
+            }
+            self.cache[n] = u.geom;
         }
         self.totals.accumulate(&pv.delta);
         self.generation += 1;
@@ -699,7 +803,7 @@ impl Membrane {
         // The two new triangles, each evaluated once for its three nodes.
         let [mut ti, mut tl1, mut tk1, mut tj, mut tk2, mut tl2] = [Corner::default(); 6];
         let pos = &mesh.pos;
-        triangle_pair_at::<P>(
+        let [x1, x2] = triangle_pair_at::<P>(
             mesh,
             [
                 [i as u32, l as u32, k as u32],
@@ -712,20 +816,20 @@ impl Membrane {
         // inserted after i in k's ring (slots (k, i, l), (k, l, j)), k after j
         // in l's ring (slots (l, j, k), (l, k, i)).
         let [fi, fj, fk, fl] = &mut pv.nodes;
-        self.flip_remove(i, pos_in(i, j), ti, fi);
-        self.flip_remove(j, pos_in(j, i), tj, fj);
-        self.flip_insert(k, pos_in(k, i) + 1, [tk1, tk2], fk);
-        self.flip_insert(l, pos_in(l, j) + 1, [tl2, tl1], fl);
+        self.flip_remove(i, pos_in(i, j), (ti, x1), fi);
+        self.flip_remove(j, pos_in(j, i), (tj, x2), fj);
+        self.flip_insert(k, pos_in(k, i) + 1, [tk1, tk2], [x1, x2], fk);
+        self.flip_insert(l, pos_in(l, j) + 1, [tl2, tl1], [x2, x1], fl);
         for f in &pv.nodes {
-            pv.delta
-                .add_change((&self.geom[f.node], self.helf[f.node]), (&f.geom, f.helf));
+            pv.delta.add_change(&self.cache[f.node], &f.geom);
         }
     }
 
     /// Node `n` after the neighbour at ring index `p` is removed: slots
-    /// p − 1 and p merge into one, with corner `merged`.
+    /// p − 1 and p merge into one, with corner and cross `merged`.
     #[inline(always)]
-    fn flip_remove(&self, n: usize, p: usize, merged: Corner, f: &mut FlipNode) {
+    fn flip_remove(&self, n: usize, p: usize, merged: (Corner, Cross), f: &mut FlipNode) {
+        let (merged, merged_x) = merged;
         let mesh = &self.mesh;
         debug_assert!(
             mesh.ring_closed(n) || (p > 0 && p + 1 < mesh.rings[n].len()),
@@ -747,14 +851,29 @@ impl Membrane {
         f.edit = RingEdit::Remove;
         f.at = p;
         f.corners[0] = merged;
-        f.geom = s.finish(mesh.ring_closed(n));
-        f.helf = f.geom.helfrich(self.c0[n]);
+        f.crosses[0] = merged_x;
+        f.geom = s.finish(mesh.ring_closed(n), self.cache[n].c0);
+        if f.geom.c0 != 0.0 {
+            let old = self.corners.crosses(n);
+            f.geom.set_spontaneous(if p == 0 {
+                fold_crosses(old[1..old.len() - 1].iter().chain([&merged_x]))
+            } else {
+                fold_crosses(old[..p - 1].iter().chain([&merged_x]).chain(&old[p + 1..]))
+            });
+        }
     }
 
     /// Node `n` after a neighbour is inserted at ring index `q` (1 ≤ q ≤
     /// valence): slot q − 1 splits into two, with corners `split`.
     #[inline(always)]
-    fn flip_insert(&self, n: usize, q: usize, split: [Corner; 2], f: &mut FlipNode) {
+    fn flip_insert(
+        &self,
+        n: usize,
+        q: usize,
+        split: [Corner; 2],
+        split_x: [Cross; 2],
+        f: &mut FlipNode,
+    ) {
         let old = self.corners.node(n);
         let mut s = CornerSum::default();
         s.add_all(&old[..q - 1]);
@@ -765,8 +884,14 @@ impl Membrane {
         f.edit = RingEdit::Insert;
         f.at = q;
         f.corners = split;
-        f.geom = s.finish(self.mesh.ring_closed(n));
-        f.helf = f.geom.helfrich(self.c0[n]);
+        f.crosses = split_x;
+        f.geom = s.finish(self.mesh.ring_closed(n), self.cache[n].c0);
+        if f.geom.c0 != 0.0 {
+            let old = self.corners.crosses(n);
+            f.geom.set_spontaneous(fold_crosses(
+                old[..q - 1].iter().chain(&split_x).chain(&old[q..]),
+            ));
+        }
     }
 
     /// Commit a previewed flip (the membrane must not have changed since the
@@ -780,17 +905,16 @@ impl Membrane {
             match f.edit {
                 RingEdit::Remove => {
                     cs.remove(n, f.at);
-                    let slots = cs.node_mut(n);
-                    let merged = if f.at == 0 { slots.len() - 1 } else { f.at - 1 };
-                    slots[merged] = f.corners[0];
+                    let len = cs.node(n).len();
+                    let merged = if f.at == 0 { len - 1 } else { f.at - 1 };
+                    cs.set(n, merged, f.corners[0], f.crosses[0]);
                 }
                 RingEdit::Insert => {
-                    cs.insert(n, f.at, f.corners[1]);
-                    cs.node_mut(n)[f.at - 1] = f.corners[0];
+                    cs.insert(n, f.at, f.corners[1], f.crosses[1]);
+                    cs.set(n, f.at - 1, f.corners[0], f.crosses[0]);
                 }
             }
-            self.geom[f.node] = f.geom;
-            self.helf[f.node] = f.helf;
+            self.cache[f.node] = f.geom;
         }
         self.totals.accumulate(&pv.delta);
         self.generation += 1;
@@ -819,13 +943,18 @@ impl Membrane {
         if let Some(rec) = &undo.flip {
             self.mesh.unflip(rec);
         }
-        for &(n, g, h) in undo.saved.iter().rev() {
-            self.geom[n as usize] = g;
-            self.helf[n as usize] = h;
+        for &(n, g) in undo.saved.iter().rev() {
+            self.cache[n as usize] = g;
         }
         for &(n, start, len) in &undo.saved_corners {
-            let saved = &undo.corner_buf[start as usize..(start + len) as usize];
-            self.corners.replace(n as usize, saved);
+            let range = start as usize..(start + len) as usize;
+            let xs = if self.corners.has_crosses() {
+                &undo.cross_buf[range.clone()]
+            } else {
+                &[]
+            };
+            self.corners
+                .replace(n as usize, &undo.corner_buf[range], xs);
         }
         self.totals = undo.old_totals;
         self.generation += 1;
@@ -837,8 +966,7 @@ impl Membrane {
         let r = f(&mut self.mesh);
         // The edit may have added or removed nodes.
         let n = self.mesh.n_nodes();
-        self.geom.resize(n, NodeGeom::default());
-        self.helf.resize(n, 0.0);
+        self.cache.resize(n, NodeCache::default());
         self.c0.resize(n, 0.0);
         self.recompute_all();
         r
@@ -868,10 +996,13 @@ mod tests {
     use rand_xoshiro::Xoshiro256PlusPlus;
 
     /// Random moves and flips, each committed or applied and reverted, keep
-    /// every cache bit-identical to a recompute from scratch.
-    fn caches_stay_bit_identical(mesh: Mesh, step_size: f64) {
+    /// every cache bit-identical to a recompute from scratch. With
+    /// `spontaneous`, every fourth node has c0 ≠ 0 from the start (slot
+    /// crosses kept); else c0 = 0 (normals recomputed on demand) until one
+    /// node gets c0 ≠ 0 halfway.
+    fn caches_stay_bit_identical(mesh: Mesh, step_size: f64, spontaneous: bool) {
         let c0 = (0..mesh.n_nodes())
-            .map(|i| if i % 4 == 0 { 0.2 } else { 0.0 })
+            .map(|i| if spontaneous && i % 4 == 0 { 0.2 } else { 0.0 })
             .collect();
         let mut m = Membrane::with_c0(mesh, c0);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
@@ -883,6 +1014,14 @@ mod tests {
         let n = m.n_nodes();
         let mut flips = 0;
         for step in 0..3000 {
+            if step == 1500 && !spontaneous {
+                // (Re-summed first: the running sums of this test's wild
+                // moves may have gone through degenerate triangles.)
+                m.resum();
+                m.set_c0(n / 2, 0.3);
+                let (kept, fresh) = (m.totals().helfrich, m.totals_from_scratch().helfrich);
+                assert!((kept - fresh).abs() <= 1e-9 * fresh.abs().max(1.0));
+            }
             let i = rng.gen_range(0..n);
             if m.mesh().is_frame(i) {
                 continue;
@@ -898,8 +1037,8 @@ mod tests {
                 m.preview_move(i, &p, &mut pv);
                 let x = m.mesh().wrap(p);
                 assert_eq!(
-                    pv.geometry().next().unwrap().1,
-                    &node_geometry(m.mesh(), i, Some((i, &x)))
+                    pv.areas().next().unwrap().1.to_bits(),
+                    node_geometry(m.mesh(), i, Some((i, &x))).area.to_bits()
                 );
                 if step % 3 == 0 {
                     m.apply_move(i, p, &mut undo);
@@ -936,17 +1075,23 @@ mod tests {
         let r = icosphere_radius_for_bond(3, 1.0);
         let mut mesh = icosphere(3, r).unwrap();
         mesh.scale(Vec3::new(1.0, 1.0, 0.8));
-        caches_stay_bit_identical(mesh, 0.2);
+        for spontaneous in [true, false] {
+            caches_stay_bit_identical(mesh.clone(), 0.2, spontaneous);
+        }
     }
 
     #[test]
     fn caches_stay_bit_identical_on_a_framed_patch() {
-        caches_stay_bit_identical(planar_patch(12, 12, 1.0).unwrap(), 0.2);
+        for spontaneous in [true, false] {
+            caches_stay_bit_identical(planar_patch(12, 12, 1.0).unwrap(), 0.2, spontaneous);
+        }
     }
 
     #[test]
     fn caches_stay_bit_identical_in_a_periodic_box() {
         // Large steps, so that moves cross the periodic walls.
-        caches_stay_bit_identical(periodic_patch(8, 8, 1.0).unwrap(), 0.6);
+        for spontaneous in [true, false] {
+            caches_stay_bit_identical(periodic_patch(8, 8, 1.0).unwrap(), 0.6, spontaneous);
+        }
     }
 }

@@ -10,6 +10,10 @@
 //! bit-identical to a recompute: the same floating-point operations in the
 //! same order. (One evaluation serves the three nodes of a triangle: a move
 //! evaluates each of the moved node's triangles once, not three times.)
+//!
+//! A triangle's normal (its [`Cross`]) is kept apart from its corners: only
+//! Helfrich terms with c0 ≠ 0 and readers of [`NodeGeom::normal`] need it, so
+//! the corners that every move re-folds stay small.
 
 use super::lanes::{Lane, F2};
 use crate::mesh::{Boundary, Mesh, Vec3};
@@ -36,12 +40,7 @@ pub struct NodeGeom {
 impl NodeGeom {
     /// Outward unit normal (zero vector if undefined).
     pub fn unit_normal(&self) -> Vec3 {
-        let n = self.normal.norm();
-        if n > 0.0 {
-            self.normal / n
-        } else {
-            Vec3::zeros()
-        }
+        unit(&self.normal)
     }
 
     /// Signed mean curvature 2H = K · n̂.
@@ -57,7 +56,7 @@ impl NodeGeom {
         if c0 == 0.0 {
             self.unit_bending
         } else {
-            0.5 * self.area * (self.curvature - self.unit_normal() * c0).norm_squared()
+            helfrich_with(self.area, &self.curvature, &self.normal, c0)
         }
     }
 }
@@ -65,13 +64,32 @@ impl NodeGeom {
 /// One triangle's contribution to one of its corners. A node's ring slot `k`
 /// is the triangle (node, ring[k], ring[k + 1]).
 ///
-/// Stored as eight lanes `[share, cone, −kvec, cross]` (mixed-area share;
-/// cone volume share times 3, 0 in periodic boxes; minus `a cot β + b cot α`
-/// for edge vectors `a`, `b` from the corner; twice the vector area), so that
-/// folding corners is four packed additions; one corner per cache line.
+/// Stored as six lanes `[share, cone, −kvec, 0]` (mixed-area share; cone
+/// volume share times 3, 0 in periodic boxes; minus `a cot β + b cot α` for
+/// edge vectors `a`, `b` from the corner; a zero pad), so that folding
+/// corners is three packed additions on 16-byte aligned pairs. (With the
+/// triangle's normal in two more lanes a corner filled a cache line; a move
+/// re-folds some forty corners of random nodes, so the bytes count.)
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[repr(C, align(64))]
-pub(crate) struct Corner(pub(crate) [[f64; 2]; 4]);
+#[repr(C, align(16))]
+pub(crate) struct Corner(pub(crate) [[f64; 2]; 3]);
+
+/// A triangle's `e_uv × e_uw` in the frame of its smallest node id (twice
+/// its vector area), the same for its three corners; a node's
+/// area-weighted normal is the sum over its ring slots, in slot order.
+pub(crate) type Cross = [f64; 3];
+
+/// The sum of a node's slot crosses in ring order from zero, lane by lane.
+#[inline(always)]
+pub(crate) fn fold_crosses<'a>(xs: impl IntoIterator<Item = &'a Cross>) -> Vec3 {
+    let mut n = [0.0; 3];
+    for x in xs {
+        n[0] += x[0];
+        n[1] += x[1];
+        n[2] += x[2];
+    }
+    Vec3::new(n[0], n[1], n[2])
+}
 
 /// A 3-vector of lanes (one coordinate per field, each holding one or two
 /// triangles' values).
@@ -114,12 +132,18 @@ fn combine<T: Lane>(a: &V3<T>, s: T, b: &V3<T>, t: T) -> V3<T> {
 
 /// All three corners of the counter-clockwise triangle (u, v, w), computed
 /// once from u's frame with edge vectors `e_uv = x_v − x_u`, `e_uw = x_w − x_u`,
-/// returned in the order (u's, v's, w's) as the eight lanes of a [`Corner`].
+/// returned in the order (u's, v's, w's) as the six lanes of a [`Corner`],
+/// with the triangle's cross product.
 /// `with_cone` is false in periodic boxes, where positions are wrapped and
 /// the cone from the origin means nothing. Generic over [`Lane`] so that one
 /// source serves one triangle or two at once, with the same bits.
 #[inline(always)]
-fn triangle_lanes<T: Lane>(xu: &V3<T>, e_uv: &V3<T>, e_uw: &V3<T>, with_cone: bool) -> [[T; 8]; 3] {
+fn triangle_lanes<T: Lane>(
+    xu: &V3<T>,
+    e_uv: &V3<T>,
+    e_uw: &V3<T>,
+    with_cone: bool,
+) -> ([[T; 6]; 3], V3<T>) {
     let e_vw = sub3(e_uw, e_uv);
     let cross = cross3(e_uv, e_uw);
     // |cross|: nalgebra's norm adds the squares to 0.0 first, which changes
@@ -168,32 +192,31 @@ fn triangle_lanes<T: Lane>(xu: &V3<T>, e_uv: &V3<T>, e_uw: &V3<T>, with_cone: bo
     let k_v = sub3(&scale(&e_vw, cot_u), &scale(e_uv, cot_w));
     let k_w = combine(e_uw, cot_v, &e_vw, cot_u).map(|x| -x);
     let kvec = [k_u, k_v, k_w];
-    std::array::from_fn(|c| {
+    let corners = std::array::from_fn(|c| {
         let (s, k) = (share[c], &kvec[c]);
-        [
-            s,
-            s * height,
-            -k[0],
-            -k[1],
-            -k[2],
-            cross[0],
-            cross[1],
-            cross[2],
-        ]
-    })
+        [s, s * height, -k[0], -k[1], -k[2], T::splat(0.0)]
+    });
+    (corners, cross)
 }
 
 /// The corners of lane `lane` of a [`triangle_lanes`] result.
 #[inline(always)]
-fn corners_of<T: Lane>(t: &[[T; 8]; 3], lane: usize) -> [Corner; 3] {
+fn corners_of<T: Lane>(t: &[[T; 6]; 3], lane: usize) -> [Corner; 3] {
     t.map(|c| {
         Corner([
             T::pair(c[0], c[1], lane),
             T::pair(c[2], c[3], lane),
             T::pair(c[4], c[5], lane),
-            T::pair(c[6], c[7], lane),
         ])
     })
+}
+
+/// The cross product of lane `lane` of a [`triangle_lanes`] result.
+#[inline(always)]
+fn cross_of<T: Lane>(x: &V3<T>, lane: usize) -> Cross {
+    let [a, _] = T::pair(x[0], x[1], lane);
+    let [b, c] = T::pair(x[1], x[2], lane);
+    [a, b, c]
 }
 
 /// A triangle set up in the frame of its smallest node id `u`: the rotation
@@ -248,17 +271,19 @@ impl Frame {
 }
 
 /// The corners of triangle `ids` (counter-clockwise) at positions `pos`,
-/// written to `out` in the order of `ids` (see [`Frame::of`]).
+/// written to `out` in the order of `ids` (see [`Frame::of`]); returns the
+/// triangle's cross product.
 #[inline(always)]
 pub(crate) fn triangle_at<const PERIODIC: bool>(
     mesh: &Mesh,
     ids: [u32; 3],
     pos: [&Vec3; 3],
     out: [&mut Corner; 3],
-) {
+) -> Cross {
     let f = Frame::of::<PERIODIC>(mesh, ids, pos);
-    let t = triangle_lanes::<f64>(&f.xu.into(), &f.e_uv.into(), &f.e_uw.into(), !PERIODIC);
+    let (t, x) = triangle_lanes::<f64>(&f.xu.into(), &f.e_uv.into(), &f.e_uw.into(), !PERIODIC);
     f.store(corners_of(&t, 0), out);
+    cross_of(&x, 0)
 }
 
 /// [`triangle_at`] for two triangles at once, one per lane of an [`F2`]:
@@ -269,13 +294,13 @@ pub(crate) fn triangle_pair_at<const PERIODIC: bool>(
     ids: [[u32; 3]; 2],
     pos: [[&Vec3; 3]; 2],
     out: [[&mut Corner; 3]; 2],
-) {
+) -> [Cross; 2] {
     let f = [
         Frame::of::<PERIODIC>(mesh, ids[0], pos[0]),
         Frame::of::<PERIODIC>(mesh, ids[1], pos[1]),
     ];
     let pack = |p: &Vec3, q: &Vec3| [F2::new(p.x, q.x), F2::new(p.y, q.y), F2::new(p.z, q.z)];
-    let t = triangle_lanes::<F2>(
+    let (t, x) = triangle_lanes::<F2>(
         &pack(&f[0].xu, &f[1].xu),
         &pack(&f[0].e_uv, &f[1].e_uv),
         &pack(&f[0].e_uw, &f[1].e_uw),
@@ -284,12 +309,13 @@ pub(crate) fn triangle_pair_at<const PERIODIC: bool>(
     let [out0, out1] = out;
     f[0].store(corners_of(&t, 0), out0);
     f[1].store(corners_of(&t, 1), out1);
+    [cross_of(&x, 0), cross_of(&x, 1)]
 }
 
 /// Running sum of a node's corners, folded in ring order starting from zero
 /// (the order fixes the rounding, so every path must fold the same way).
 #[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct CornerSum([[f64; 2]; 4]);
+pub(crate) struct CornerSum([[f64; 2]; 3]);
 
 impl CornerSum {
     /// Add the next corner in ring order.
@@ -298,11 +324,11 @@ impl CornerSum {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_mm_add_pd, _mm_load_pd, _mm_loadu_pd, _mm_storeu_pd};
-            // Four packed additions (the compiler's own vectorization pairs
+            // Three packed additions (the compiler's own vectorization pairs
             // the lanes badly here). Per lane this is the plain f64 addition.
             for (s, x) in self.0.iter_mut().zip(&c.0) {
                 // SAFETY: SSE2 is part of x86_64; both pointers address two
-                // f64s, and `x` is 16-byte aligned (Corner is 64-aligned and
+                // f64s, and `x` is 16-byte aligned (Corner is 16-aligned and
                 // its pairs sit at multiples of 16 bytes).
                 unsafe {
                     let sum = _mm_add_pd(_mm_loadu_pd(s.as_ptr()), _mm_load_pd(x.as_ptr()));
@@ -325,22 +351,89 @@ impl CornerSum {
         }
     }
 
-    /// The node geometry; curvature only for closed rings.
-    #[inline]
-    pub(crate) fn finish(self, closed: bool) -> NodeGeom {
-        let [[area, cone], [kx, ky], [kz, nx], [ny, nz]] = self.0;
+    /// The node's cached quantities, curvature only for closed rings, with
+    /// spontaneous curvature `c0`. With c0 ≠ 0 the Helfrich term also needs
+    /// the normal: the caller sets it with [`NodeCache::set_spontaneous`]
+    /// (folding the normal only then keeps the common path short).
+    #[inline(always)]
+    pub(crate) fn finish(self, closed: bool, c0: f64) -> NodeCache {
+        let [[area, cone], [kx, ky], [kz, _]] = self.0;
         let (curvature, unit_bending) = if closed && area > 0.0 {
             let kv = Vec3::new(kx, ky, kz) / (2.0 * area);
             (kv, 0.5 * area * kv.norm_squared())
         } else {
             (Vec3::zeros(), 0.0)
         };
-        NodeGeom {
+        NodeCache {
             area,
             volume: cone / 3.0,
-            curvature,
-            normal: Vec3::new(nx, ny, nz),
             unit_bending,
+            // Right for c0 = 0; else replaced by `set_spontaneous`.
+            helf: unit_bending,
+            c0,
+            curvature,
+        }
+    }
+}
+
+/// ½ A |K − c0 n̂| for a node of area `area`, curvature vector `k` and
+/// area-weighted normal `normal` (see [`NodeGeom::helfrich`]).
+#[inline]
+fn helfrich_with(area: f64, k: &Vec3, normal: &Vec3, c0: f64) -> f64 {
+    0.5 * area * (k - unit(normal) * c0).norm_squared()
+}
+
+/// `n / |n|`, or zero if `n` is.
+#[inline]
+fn unit(n: &Vec3) -> Vec3 {
+    let len = n.norm();
+    if len > 0.0 {
+        n / len
+    } else {
+        Vec3::zeros()
+    }
+}
+
+/// What every move and flip reads and writes for a node it touches, in one
+/// cache line: its [`NodeGeom`] without the normal, its Helfrich term and
+/// its spontaneous curvature. (As three arrays these were three cache
+/// misses per node; the normal is folded from the slot crosses on demand.)
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[repr(C, align(64))]
+pub(crate) struct NodeCache {
+    /// Mixed-Voronoi area.
+    pub(crate) area: f64,
+    /// Node share of the enclosed volume.
+    pub(crate) volume: f64,
+    /// ½ A |K|².
+    pub(crate) unit_bending: f64,
+    /// ½ A |K − c0 n̂|² ([`NodeGeom::helfrich`]).
+    pub(crate) helf: f64,
+    /// Spontaneous curvature.
+    pub(crate) c0: f64,
+    /// Curvature vector.
+    pub(crate) curvature: Vec3,
+}
+
+impl NodeCache {
+    /// Set the Helfrich term of a node with c0 ≠ 0 from its area-weighted
+    /// normal `normal`. Out of line: most scenes have c0 = 0 everywhere, and
+    /// callers test `c0 != 0.0` before folding the normal.
+    #[cold]
+    #[inline(never)]
+    pub(crate) fn set_spontaneous(&mut self, normal: Vec3) {
+        self.helf = helfrich_with(self.area, &self.curvature, &normal, self.c0);
+    }
+
+    /// The public geometry, with the area-weighted normal `normal`.
+    #[inline]
+    pub(crate) fn geometry(&self, normal: Vec3) -> NodeGeom {
+        NodeGeom {
+            area: self.area,
+            volume: self.volume,
+            unit_bending: self.unit_bending,
+            curvature: self.curvature,
+            normal,
         }
     }
 }
@@ -375,14 +468,14 @@ pub(crate) fn slot_count(mesh: &Mesh, i: usize) -> usize {
     }
 }
 
-/// Call `f(corner)` for each of node `i`'s ring slots in order, with node
-/// `moved` (if any) at `moved_pos` instead of its stored position.
+/// Call `f(corner, cross)` for each of node `i`'s ring slots in order, with
+/// node `moved` (if any) at `moved_pos` instead of its stored position.
 #[inline(always)]
 pub(crate) fn for_each_corner(
     mesh: &Mesh,
     i: usize,
     moved: Option<(usize, &Vec3)>,
-    f: impl FnMut(Corner),
+    f: impl FnMut(Corner, Cross),
 ) {
     if is_periodic(mesh) {
         for_each_corner_in::<true>(mesh, i, moved, f);
@@ -396,7 +489,7 @@ fn for_each_corner_in<const P: bool>(
     mesh: &Mesh,
     i: usize,
     moved: Option<(usize, &Vec3)>,
-    mut f: impl FnMut(Corner),
+    mut f: impl FnMut(Corner, Cross),
 ) {
     let pos_of = |n: usize| -> &Vec3 {
         match moved {
@@ -411,21 +504,55 @@ fn for_each_corner_in<const P: bool>(
     for k in 0..slot_count(mesh, i) {
         let (a, b) = (ring[k], if k + 1 == v { ring[0] } else { ring[k + 1] });
         let [o1, o2] = &mut others;
-        triangle_at::<P>(
+        let x = triangle_at::<P>(
             mesh,
             [i as u32, a, b],
             [pos_of(i), pos_of(a as usize), pos_of(b as usize)],
             [&mut c, o1, o2],
         );
-        f(c);
+        f(c, x);
     }
+}
+
+/// Node `i`'s area-weighted normal from its positions: each slot's cross
+/// product computed as [`triangle_lanes`] does (in the frame of the
+/// triangle's smallest id, with the same operations), folded in slot order,
+/// so it has the bits of the normal [`node_geometry`] gives.
+pub(crate) fn node_normal(mesh: &Mesh, i: usize) -> Vec3 {
+    if is_periodic(mesh) {
+        node_normal_in::<true>(mesh, i)
+    } else {
+        node_normal_in::<false>(mesh, i)
+    }
+}
+
+fn node_normal_in<const P: bool>(mesh: &Mesh, i: usize) -> Vec3 {
+    let ring = &mesh.rings[i];
+    let v = ring.len();
+    let mut n = Vec3::zeros();
+    for k in 0..slot_count(mesh, i) {
+        let (a, b) = (ring[k], if k + 1 == v { ring[0] } else { ring[k + 1] });
+        let pos = &mesh.pos;
+        let f = Frame::of::<P>(
+            mesh,
+            [i as u32, a, b],
+            [&pos[i], &pos[a as usize], &pos[b as usize]],
+        );
+        let x = cross3::<f64>(&f.e_uv.into(), &f.e_uw.into());
+        n += Vec3::new(x[0], x[1], x[2]);
+    }
+    n
 }
 
 /// Compute node `i`'s geometry from its ring, with node `moved` (if any)
 /// temporarily at `moved_pos` instead of its stored position.
 #[inline]
 pub fn node_geometry(mesh: &Mesh, i: usize, moved: Option<(usize, &Vec3)>) -> NodeGeom {
-    let mut s = CornerSum::default();
-    for_each_corner(mesh, i, moved, |c| s.add(&c));
-    s.finish(mesh.ring_closed(i))
+    let (mut s, mut normal) = (CornerSum::default(), Vec3::zeros());
+    for_each_corner(mesh, i, moved, |c, x| {
+        s.add(&c);
+        // Lane by lane in slot order, as `fold_crosses`.
+        normal += Vec3::new(x[0], x[1], x[2]);
+    });
+    s.finish(mesh.ring_closed(i), 0.0).geometry(normal)
 }
