@@ -63,7 +63,7 @@ struct NodeSlices<'a> {
     rings: &'a [Ring],
     frame: &'a [bool],
     corners: &'a CornerSlab,
-    cache: &'a [NodeCache],
+    cache: &'a [CacheLine],
 }
 
 impl<'a> NodeSlices<'a> {
@@ -78,6 +78,12 @@ impl<'a> NodeSlices<'a> {
         }
     }
 }
+
+/// A node's [`NodeCache`] on a cache line of its own (the cache itself is
+/// 8-aligned, so that copies of it in previews stay compact).
+#[derive(Debug, Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct CacheLine(NodeCache);
 
 /// Marks a missing slot (an open fan has no slot past its ends).
 const NO_SLOT: u32 = u32::MAX;
@@ -232,7 +238,7 @@ impl MoveUndo {
 pub struct Membrane {
     pub(super) mesh: Mesh,
     /// Per node, what updates read and write (c0 included, a copy of `c0`).
-    cache: Vec<NodeCache>,
+    cache: Vec<CacheLine>,
     c0: Vec<f64>,
     /// Per node, the corners of its ring slots in ring order.
     corners: CornerSlab,
@@ -250,7 +256,7 @@ impl Membrane {
         let n = mesh.n_nodes();
         let mut m = Membrane {
             mesh,
-            cache: vec![NodeCache::default(); n],
+            cache: vec![CacheLine::default(); n],
             c0: vec![0.0; n],
             corners: CornerSlab::default(),
             totals: Totals::default(),
@@ -276,7 +282,7 @@ impl Membrane {
     /// the caches out of date: call [`Membrane::refresh`] first.
     pub fn node(&self, i: usize) -> NodeGeom {
         self.assert_fresh();
-        self.cache[i].geometry(self.normal_of(i))
+        self.cache[i].0.geometry(self.normal_of(i))
     }
 
     /// All node geometry, in node order (see [`Membrane::node`] on staleness).
@@ -289,7 +295,7 @@ impl Membrane {
     #[inline]
     pub fn node_area(&self, i: usize) -> f64 {
         self.assert_fresh();
-        self.cache[i].area
+        self.cache[i].0.area
     }
 
     /// Node `i`'s area-weighted normal: from the cached slot crosses if
@@ -324,7 +330,7 @@ impl Membrane {
     /// Helfrich energy density sum term of node `i` (per unit κ).
     pub fn node_helfrich(&self, i: usize) -> f64 {
         self.assert_fresh();
-        self.cache[i].helf
+        self.cache[i].0.helf
     }
 
     /// Global sums, kept current incrementally. After area/volume-only
@@ -362,14 +368,14 @@ impl Membrane {
     /// Set the spontaneous curvature of node `i` (updates energies and sums).
     pub fn set_c0(&mut self, i: usize, c0: f64) {
         self.refresh();
-        let old = self.cache[i].helf;
+        let old = self.cache[i].0.helf;
         self.c0[i] = c0;
         if c0 != 0.0 && !self.corners.has_crosses() {
             // From now on updates read normals: keep the slot crosses.
             self.recompute_nodes();
         }
         let h = self.node(i).helfrich(c0);
-        let g = &mut self.cache[i];
+        let g = &mut self.cache[i].0;
         self.totals.helfrich += h - old;
         g.helf = h;
         g.c0 = c0;
@@ -422,7 +428,7 @@ impl Membrane {
                 corners.set(i, k, c, x);
                 k += 1;
             });
-            let g = &mut self.cache[i];
+            let g = &mut self.cache[i].0;
             *g = s.finish(self.mesh.ring_closed(i), self.c0[i]);
             if g.c0 != 0.0 {
                 g.set_spontaneous(fold_crosses(self.corners.crosses(i)));
@@ -459,7 +465,7 @@ impl Membrane {
     fn node_sums(&self) -> Totals {
         let mut t = Totals::default();
         for g in &self.cache {
-            t.add_node(g, 1.0);
+            t.add_node(&g.0, 1.0);
         }
         t
     }
@@ -509,7 +515,7 @@ impl Membrane {
                         .flatten()
                         .zip(self.corners.crosses(i).iter().flatten())
                         .all(|(&x, &y)| same(x, y)));
-            let c = &self.cache[i];
+            let c = &self.cache[i].0;
             let n = self.node(i);
             corners_same
                 && same(g.area, c.area)
@@ -535,7 +541,7 @@ impl Membrane {
 
     /// Save node `n`'s geometry and corners for [`Membrane::revert`].
     fn save_node(&self, n: usize, undo: &mut MoveUndo) {
-        undo.saved.push((n as u32, self.cache[n]));
+        undo.saved.push((n as u32, self.cache[n].0));
         let cs = self.corners.node(n);
         undo.saved_corners
             .push((n as u32, undo.corner_buf.len() as u32, cs.len() as u32));
@@ -647,12 +653,12 @@ impl Membrane {
         }
         let mut s = CornerSum::default();
         s.add_all(&pv.own[..count]);
-        pv.own_geom = s.finish(mesh.ring_closed(i), self.cache[i].c0);
+        pv.own_geom = s.finish(mesh.ring_closed(i), self.cache[i].0.c0);
         if pv.own_geom.c0 != 0.0 {
             pv.own_geom
                 .set_spontaneous(fold_crosses(&pv.cross[..count]));
         }
-        pv.delta.add_change(&self.cache[i], &pv.own_geom);
+        pv.delta.add_change(&self.cache[i].0, &pv.own_geom);
         let nodes = NodeSlices::of(self);
         let (before, after) = (&pv.before[..v], &pv.after[..v]);
         let cross = &pv.cross[..v];
@@ -660,7 +666,7 @@ impl Membrane {
             let j = j as usize;
             let new = neighbour_corners(before, after, q, v);
             Self::neighbour_after_move(&nodes, j, i, new, cross, q, u);
-            pv.delta.add_change(&nodes.cache[j], &u.geom);
+            pv.delta.add_change(&nodes.cache[j].0, &u.geom);
         }
     }
 
@@ -712,7 +718,7 @@ impl Membrane {
             };
             sum.add(c);
         }
-        u.geom = sum.finish(closed, nodes.cache[j].c0);
+        u.geom = sum.finish(closed, nodes.cache[j].0.c0);
         if u.geom.c0 != 0.0 {
             // The same substitution for the crosses, whose new values are
             // those of triangles q and q − 1 of i's ring.
@@ -748,7 +754,7 @@ impl Membrane {
                 .crosses_mut(i)
                 .copy_from_slice(&pv.cross[..pv.n_own]);
         }
-        self.cache[i] = pv.own_geom;
+        self.cache[i].0 = pv.own_geom;
         let v = pv.n_ring;
         for (q, u) in pv.ring[..v].iter().enumerate() {
             let n = u.node as usize;
@@ -769,7 +775,7 @@ impl Membrane {
                     }
                 }
             }
-            self.cache[n] = u.geom;
+            self.cache[n].0 = u.geom;
         }
         self.totals.accumulate(&pv.delta);
         self.generation += 1;
@@ -821,7 +827,7 @@ impl Membrane {
         self.flip_insert(k, pos_in(k, i) + 1, [tk1, tk2], [x1, x2], fk);
         self.flip_insert(l, pos_in(l, j) + 1, [tl2, tl1], [x2, x1], fl);
         for f in &pv.nodes {
-            pv.delta.add_change(&self.cache[f.node], &f.geom);
+            pv.delta.add_change(&self.cache[f.node].0, &f.geom);
         }
     }
 
@@ -852,7 +858,7 @@ impl Membrane {
         f.at = p;
         f.corners[0] = merged;
         f.crosses[0] = merged_x;
-        f.geom = s.finish(mesh.ring_closed(n), self.cache[n].c0);
+        f.geom = s.finish(mesh.ring_closed(n), self.cache[n].0.c0);
         if f.geom.c0 != 0.0 {
             let old = self.corners.crosses(n);
             f.geom.set_spontaneous(if p == 0 {
@@ -885,7 +891,7 @@ impl Membrane {
         f.at = q;
         f.corners = split;
         f.crosses = split_x;
-        f.geom = s.finish(self.mesh.ring_closed(n), self.cache[n].c0);
+        f.geom = s.finish(self.mesh.ring_closed(n), self.cache[n].0.c0);
         if f.geom.c0 != 0.0 {
             let old = self.corners.crosses(n);
             f.geom.set_spontaneous(fold_crosses(
@@ -914,7 +920,7 @@ impl Membrane {
                     cs.set(n, f.at - 1, f.corners[0], f.crosses[0]);
                 }
             }
-            self.cache[f.node] = f.geom;
+            self.cache[f.node].0 = f.geom;
         }
         self.totals.accumulate(&pv.delta);
         self.generation += 1;
@@ -944,7 +950,7 @@ impl Membrane {
             self.mesh.unflip(rec);
         }
         for &(n, g) in undo.saved.iter().rev() {
-            self.cache[n as usize] = g;
+            self.cache[n as usize].0 = g;
         }
         for &(n, start, len) in &undo.saved_corners {
             let range = start as usize..(start + len) as usize;
@@ -966,7 +972,7 @@ impl Membrane {
         let r = f(&mut self.mesh);
         // The edit may have added or removed nodes.
         let n = self.mesh.n_nodes();
-        self.cache.resize(n, NodeCache::default());
+        self.cache.resize(n, CacheLine::default());
         self.c0.resize(n, 0.0);
         self.recompute_all();
         r

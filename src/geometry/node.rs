@@ -399,7 +399,7 @@ fn unit(n: &Vec3) -> Vec3 {
 /// its spontaneous curvature. (As three arrays these were three cache
 /// misses per node; the normal is folded from the slot crosses on demand.)
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-#[repr(C, align(64))]
+#[repr(C)]
 pub(crate) struct NodeCache {
     /// Mixed-Voronoi area.
     pub(crate) area: f64,

@@ -29,16 +29,20 @@ impl KindStats {
     #[inline]
     pub fn record(&mut self, o: Outcome) {
         self.attempts += 1;
-        // Branch-free: a `match` here compiles to a jump table whose target
-        // changes from one attempt to the next.
-        let is = |x: Outcome| (o == x) as u64;
-        self.accepted += is(Outcome::Accepted);
-        self.bond_length += is(Outcome::BondLength);
-        self.hard_core += is(Outcome::HardCore);
-        self.topology += is(Outcome::Topology);
-        self.wall += is(Outcome::Wall);
-        self.metropolis += is(Outcome::Metropolis);
-        self.self_intersection += is(Outcome::SelfIntersection);
+        // A match that only picks the counter compiles to a table of field
+        // addresses and one increment: no branch (a `match` with the
+        // increment in each arm was a jump table whose target changes from
+        // one attempt to the next), and no seven compare-and-adds.
+        let counter = match o {
+            Outcome::Accepted => &mut self.accepted,
+            Outcome::BondLength => &mut self.bond_length,
+            Outcome::HardCore => &mut self.hard_core,
+            Outcome::Topology => &mut self.topology,
+            Outcome::Wall => &mut self.wall,
+            Outcome::Metropolis => &mut self.metropolis,
+            Outcome::SelfIntersection => &mut self.self_intersection,
+        };
+        *counter += 1;
     }
 
     /// Accepted fraction (0 when nothing was attempted).
