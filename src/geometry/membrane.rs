@@ -85,6 +85,18 @@ impl<'a> NodeSlices<'a> {
 #[repr(C, align(64))]
 struct CacheLine(NodeCache);
 
+/// Ask the CPU to start loading the cache line of `x` (no effect on results).
+#[inline(always)]
+pub(super) fn prefetch<T>(x: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint and never faults, whatever the address.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(x as *const i8)
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
 /// Marks a missing slot (an open fan has no slot past its ends).
 const NO_SLOT: u32 = u32::MAX;
 
@@ -568,11 +580,65 @@ impl Membrane {
         undo.move_preview = pv;
     }
 
+    /// Start loading what previewing a move of node `i` reads about its
+    /// neighbours (rings, caches, corner spans): their misses then overlap
+    /// instead of waiting one neighbour at a time. (Prefetching the corners
+    /// themselves as well was slower: too many loads in flight.)
+    #[inline(always)]
+    fn prefetch_move(&self, i: usize) {
+        for &j in self.mesh.rings[i].iter() {
+            let j = j as usize;
+            prefetch(&self.mesh.rings[j]);
+            prefetch(&self.cache[j]);
+            self.corners.prefetch_span(j);
+        }
+    }
+
+    /// Start loading node `i`'s ring and position (for the next node of a
+    /// sweep: its loads then overlap the current node's update). A hint
+    /// only: nothing changes.
+    #[inline(always)]
+    pub fn prefetch_node(&self, i: usize) {
+        prefetch(&self.mesh.rings[i]);
+        prefetch(&self.mesh.pos[i]);
+    }
+
+    /// Start loading what previewing flip `t` reads about its four nodes
+    /// (a hint only).
+    #[inline(always)]
+    pub fn prefetch_flip(&self, t: &FlipTopology) {
+        for n in [t.k, t.l] {
+            prefetch(&self.mesh.rings[n]);
+        }
+        for n in [t.i, t.j, t.k, t.l] {
+            prefetch(&self.cache[n]);
+            self.corners.prefetch_span(n);
+        }
+    }
+
     /// Compute what moving node `i` to `p` would change, without changing
     /// anything: the change of the global sums (`pv.delta`) and everything
     /// [`Membrane::commit_move`] needs. Used by the native hot path.
     pub fn preview_move(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
         self.assert_fresh();
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            unsafe { self.preview_move_avx(i, p, pv) };
+            return;
+        }
+        self.preview_move_plain(i, p, pv);
+    }
+
+    /// [`Membrane::preview_move`] compiled for AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn preview_move_avx(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
+        self.preview_move_plain(i, p, pv);
+    }
+
+    #[inline(always)]
+    fn preview_move_plain(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
         if is_periodic(&self.mesh) {
             self.preview_move_in::<true>(i, p, pv);
         } else {
@@ -601,6 +667,7 @@ impl Membrane {
             pv.cross.resize(v, Cross::default());
         }
         pv.n_ring = v;
+        self.prefetch_move(i);
         // Each of i's triangles once: i's corner, and the corners of its other
         // two nodes, which are the slots of those neighbours next to i.
         let count = slot_count(mesh, i);

@@ -64,6 +64,12 @@ impl CornerSlab {
         }
     }
 
+    /// Start loading node `n`'s span (a hint only).
+    #[inline(always)]
+    pub(crate) fn prefetch_span(&self, n: usize) {
+        super::membrane::prefetch(self.spans.as_ptr().wrapping_add(n));
+    }
+
     /// Whether the slot crosses are kept.
     #[inline(always)]
     pub(crate) fn has_crosses(&self) -> bool {

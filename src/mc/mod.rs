@@ -605,6 +605,8 @@ impl Updater {
             return Err(Outcome::Topology);
         }
         let t = mesh.flip_topology(i, j).ok_or(Outcome::Topology)?;
+        // The preview reads these four nodes' data; start the loads now.
+        m.prefetch_flip(&t);
         let (k, l) = (t.k, t.l);
         if k == l || mesh.bonded(k, l) {
             return Err(Outcome::Topology);
@@ -829,6 +831,10 @@ impl Updater {
         shuffle(&mut self.order, &mut self.rng);
         for k in 0..self.order.len() {
             let i = self.order[k] as usize;
+            // The next node's ring and position load while this one moves.
+            if let Some(&next) = self.order.get(k + 1) {
+                m.prefetch_node(next as usize);
+            }
             let d = self.displacement();
             self.try_move(m, i, d, u)?;
         }
@@ -880,6 +886,9 @@ impl Updater {
                 shuffle(&mut self.order, &mut self.rng);
                 for k in 0..self.order.len() {
                     let i = self.order[k] as usize;
+                    if let Some(&next) = self.order.get(k + 1) {
+                        m.prefetch_node(next as usize);
+                    }
                     let v = m.mesh().valence(i);
                     let j = m.mesh().ring(i)[self.rng.gen_range(0..v)] as usize;
                     let (o, _) = self.try_flip(m, i, j, FlipMode::CppUncorrected, u)?;
