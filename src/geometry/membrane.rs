@@ -630,7 +630,12 @@ impl Membrane {
         self.preview_move_plain(i, p, pv);
     }
 
-    /// [`Membrane::preview_move`] compiled for AVX.
+    /// [`Membrane::preview_move`] compiled for AVX: the same operations in
+    /// three-operand encoding, so fewer register copies and the same bits
+    /// (AVX alone enables no fused multiply-add).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn preview_move_avx(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
@@ -852,6 +857,27 @@ impl Membrane {
     /// already checked), without changing anything.
     pub fn preview_flip(&self, t: FlipTopology, pv: &mut FlipPreview) {
         self.assert_fresh();
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX (checked just above).
+            unsafe { self.preview_flip_avx(t, pv) };
+            return;
+        }
+        self.preview_flip_plain(t, pv);
+    }
+
+    /// [`Membrane::preview_flip`] compiled for AVX (see `preview_move_avx`).
+    ///
+    /// # Safety
+    /// The CPU must support AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn preview_flip_avx(&self, t: FlipTopology, pv: &mut FlipPreview) {
+        self.preview_flip_plain(t, pv);
+    }
+
+    #[inline(always)]
+    fn preview_flip_plain(&self, t: FlipTopology, pv: &mut FlipPreview) {
         if is_periodic(&self.mesh) {
             self.preview_flip_in::<true>(t, pv);
         } else {

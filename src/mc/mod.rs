@@ -608,22 +608,25 @@ impl Updater {
         // The preview reads these four nodes' data; start the loads now.
         m.prefetch_flip(&t);
         let (k, l) = (t.k, t.l);
-        if k == l || mesh.bonded(k, l) {
+        // All topological rejections give the same outcome, so the cheapest
+        // come first: valences of i and j (their rings are loaded), and the
+        // ring search of `bonded` last.
+        let p = &self.params;
+        if mesh.valence(i) <= p.min_valence || mesh.valence(j) <= p.min_valence {
             return Err(Outcome::Topology);
         }
         // Edges touching the frame are never flipped, so a new edge k–l on a
         // frame node could never be flipped back: forbid it (reversibility).
-        if mesh.is_frame(k) || mesh.is_frame(l) {
-            return Err(Outcome::Topology);
-        }
-        let p = &self.params;
-        if mesh.valence(i) <= p.min_valence || mesh.valence(j) <= p.min_valence {
+        if k == l || mesh.is_frame(k) || mesh.is_frame(l) {
             return Err(Outcome::Topology);
         }
         if let Some(maxv) = p.max_valence {
             if mesh.valence(k) >= maxv || mesh.valence(l) >= maxv {
                 return Err(Outcome::Topology);
             }
+        }
+        if mesh.bonded(k, l) {
+            return Err(Outcome::Topology);
         }
         // `Mesh::delta`, written out so that it inlines into this hot path.
         let (pos, xi) = (mesh.positions(), mesh.position(i));
