@@ -174,7 +174,9 @@ impl Mesh {
     /// Whether `i` and `j` are bonded.
     #[inline(always)]
     pub fn bonded(&self, i: usize, j: usize) -> bool {
-        self.rings[i].contains(&(j as u32))
+        // Written out: `contains` may stay a call (it did in the flip check).
+        let j = j as u32;
+        self.rings[i].iter().any(|&x| x == j)
     }
 
     /// Vector from node `i` to point `p`, using the minimum image in a periodic box.
