@@ -3,20 +3,25 @@
 //! flippy builds its Verlet list once and never again).
 //!
 //! The cells form a dense grid over the mesh's bounding box plus a margin,
-//! each cell a doubly linked list of its nodes, so a query visits its 27 cells
+//! each cell a doubly linked list of its nodes, so a query visits its cells
 //! by index arithmetic, with no hashing, no de-duplication and no
-//! allocation. Along a periodic axis the grid spans the box and wraps. Along
-//! an open axis, coordinates are clamped to the interior cells `1..d − 1`,
-//! so the 27 cells of any query exist; a move that takes a node out of the
-//! interior rebuilds the grid around the new bounding box.
+//! allocation. Cells are at least twice the query radius wide, so a query
+//! ball lies in the 2 × 2 × 2 block of cells nearest its centre: 8 cell
+//! heads (4 runs of 2) instead of 27 (9 runs of 3) with cells one radius
+//! wide, in a grid of 8 times fewer cells, which stays in cache. Along a
+//! periodic axis the grid spans the box and wraps. Along an open axis,
+//! coordinates are clamped to the interior cells `1..d − 1`, so the cells of
+//! any query exist; a move that takes a node out of the interior rebuilds
+//! the grid around the new bounding box.
 
 use crate::mesh::{Boundary, Mesh, Vec3};
 
 /// Marks the end of a cell's list.
 const NONE: u32 = u32::MAX;
 
-/// Cells slightly wider than the query radius, so that rounding in the cell
-/// coordinates can never put two points closer than the radius two cells apart.
+/// Cells slightly wider than twice the query radius, so that rounding in the
+/// cell coordinates can never put a point within the radius of a query
+/// outside the query's block of cells.
 const WIDEN: f64 = 1.0 + 1e-9;
 
 /// A node's entry: its position (a copy, so that a query touches one cache
@@ -28,7 +33,7 @@ struct Entry {
     prev: u32,
 }
 
-/// Dense grid of cells at least `radius` wide, each a linked list of nodes.
+/// Dense grid of cells at least `2 radius` wide, each a linked list of nodes.
 #[derive(Debug, Clone)]
 pub struct CellList {
     radius: f64,
@@ -37,8 +42,6 @@ pub struct CellList {
     dims: [i64; 3],
     /// Box lengths along x and y of a periodic mesh (`None` on open axes).
     box_len: [Option<f64>; 2],
-    /// Index offsets of the 27 cells around a cell (grids without wrapping).
-    around: [i64; 27],
     head: Vec<u32>,
     entries: Vec<Entry>,
     cell_of: Vec<u32>,
@@ -58,7 +61,6 @@ impl CellList {
             inv_cell: [1.0; 3],
             dims: [3; 3],
             box_len: [None; 2],
-            around: [0; 27],
             head: Vec::new(),
             entries: Vec::new(),
             cell_of: Vec::new(),
@@ -89,7 +91,7 @@ impl CellList {
 
     /// Choose origin, cell size and grid dimensions.
     fn layout(&mut self, mesh: &Mesh) {
-        let r = self.radius * WIDEN;
+        let r = 2.0 * self.radius * WIDEN;
         let (mut lo, mut hi) = ([0.0f64; 3], [0.0f64; 3]);
         if let Some(p) = mesh.pos.first() {
             (lo, hi) = ([p.x, p.y, p.z], [p.x, p.y, p.z]);
@@ -138,25 +140,45 @@ impl CellList {
                 self.inv_cell[a] = 1.0 / cell;
             }
         }
-        let (sx, sy) = (self.dims[1] * self.dims[2], self.dims[2]);
-        for (k, off) in self.around.iter_mut().enumerate() {
-            let [dx, dy, dz] = [k as i64 / 9 - 1, (k as i64 / 3) % 3 - 1, k as i64 % 3 - 1];
-            *off = dx * sx + dy * sy + dz;
-        }
     }
 
     /// Cell coordinate along axis `a`: wrapped on periodic axes, clamped to
     /// the interior `1..d − 1` on open ones.
     #[inline(always)]
     fn coord(&self, a: usize, x: f64) -> i64 {
+        self.coord_and_half(a, x).0
+    }
+
+    /// [`CellList::coord`], and whether `x` lies in the upper half of that
+    /// cell (for a point beyond a clamped end: on the side of the end).
+    #[inline(always)]
+    fn coord_and_half(&self, a: usize, x: f64) -> (i64, bool) {
         let t = (x - self.origin[a]) * self.inv_cell[a];
         // floor without a libm call; `as` saturates, NaN gives 0.
         let c = t as i64;
         let c = if (c as f64) > t { c - 1 } else { c };
         if a < 2 && self.box_len[a].is_some() {
-            c.rem_euclid(self.dims[a])
+            (c.rem_euclid(self.dims[a]), t - c as f64 >= 0.5)
         } else {
-            c.clamp(1, self.dims[a] - 2)
+            let k = c.clamp(1, self.dims[a] - 2);
+            (k, t - k as f64 >= 0.5)
+        }
+    }
+
+    /// The first of the two cells along axis `a` that hold every point
+    /// within the radius of `x`: the cell of `x` and its neighbour on the
+    /// side of `x` within the cell (wrapped on periodic axes). Exact: the
+    /// radius is at most half a cell, so from the lower half of cell c a
+    /// ball reaches c − 1 at most, from the upper half c + 1 at most; beyond
+    /// a clamped end every node lies in the interior, on the end's side.
+    #[inline(always)]
+    fn first_of_two(&self, a: usize, x: f64) -> i64 {
+        let (c, upper) = self.coord_and_half(a, x);
+        let first = if upper { c } else { c - 1 };
+        if a < 2 && self.box_len[a].is_some() {
+            first.rem_euclid(self.dims[a])
+        } else {
+            first
         }
     }
 
@@ -224,10 +246,9 @@ impl CellList {
     /// within range, so it may be slow. Positions are the list's own copies,
     /// as of the last [`CellList::update`].
     ///
-    /// Exact also for a point outside the grid: clamping to the interior
-    /// never increases the cell distance of two points, so two points within
-    /// the radius stay in neighbouring cells. (In a periodic box fewer than 3
-    /// cells wide a cell is visited twice: harmless for an `any` query.)
+    /// Visits the 2 × 2 × 2 cells of [`CellList::first_of_two`] on each
+    /// axis, exact also for a point outside the grid. (In a periodic box one
+    /// cell wide a cell is visited twice: harmless for an `any` query.)
     #[inline]
     pub fn any_within(&self, mesh: &Mesh, p: &Vec3, r2: f64, skip: impl Fn(u32) -> bool) -> bool {
         debug_assert!(r2 <= self.radius * self.radius);
@@ -235,9 +256,19 @@ impl CellList {
         match self.box_len {
             [Some(lx), Some(ly)] => self.any_within_periodic(p, r2, lx, ly, skip),
             _ => {
-                let centre = self.cell_index(p) as i64;
-                self.around.iter().any(|&off| {
-                    self.cell_has(self.head[(centre + off) as usize], p, r2, 0.0, 0.0, &skip)
+                let [x, y, z] = [
+                    self.first_of_two(0, p.x),
+                    self.first_of_two(1, p.y),
+                    self.first_of_two(2, p.z),
+                ];
+                let (dy, dz) = (self.dims[1], self.dims[2]);
+                let first = ((x * dy + y) * dz + z) as usize;
+                // Rows (x, y), (x, y + 1), (x + 1, y), (x + 1, y + 1), two
+                // consecutive z cells each.
+                [0, dz, dy * dz, (dy + 1) * dz].into_iter().any(|off| {
+                    let row = first + off as usize;
+                    self.cell_has(self.head[row], p, r2, 0.0, 0.0, &skip)
+                        || self.cell_has(self.head[row + 1], p, r2, 0.0, 0.0, &skip)
                 })
             }
         }
@@ -252,15 +283,15 @@ impl CellList {
         ly: f64,
         skip: impl Fn(u32) -> bool,
     ) -> bool {
-        let around = |a: usize, c: i64| {
-            let d = self.dims[a];
-            [(c + d - 1) % d, c, (c + 1) % d]
+        let two = |a: usize, x: f64| {
+            let first = self.first_of_two(a, x);
+            [first, (first + 1) % self.dims[a]]
         };
-        let z = self.coord(2, p.z);
-        for x in around(0, self.coord(0, p.x)) {
-            for y in around(1, self.coord(1, p.y)) {
+        let z = self.first_of_two(2, p.z);
+        for x in two(0, p.x) {
+            for y in two(1, p.y) {
                 let row = (x * self.dims[1] + y) * self.dims[2];
-                for z in [z - 1, z, z + 1] {
+                for z in [z, z + 1] {
                     if self.cell_has(self.head[(row + z) as usize], p, r2, lx, ly, &skip) {
                         return true;
                     }
