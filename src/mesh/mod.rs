@@ -176,6 +176,7 @@ impl Mesh {
     pub fn bonded(&self, i: usize, j: usize) -> bool {
         // Written out: `contains` may stay a call (it did in the flip check).
         let j = j as u32;
+        #[allow(clippy::manual_contains)]
         self.rings[i].iter().any(|&x| x == j)
     }
 
