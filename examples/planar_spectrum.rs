@@ -1,6 +1,7 @@
 //! Measure the height spectrum of a periodic planar patch; settings from env vars
 //! (N, A, KAPPA, SIGMA, STEP, EQUIL, SAMPLES, EVERY, SEED, NMAX, SCHEME, WEIGHTS).
 use flippy::analysis::planar_run::{HeightWeights, PlanarRun};
+use flippy::analysis::spectrum::Wavenumber;
 use flippy::energy::BendingScheme;
 use flippy::mc::McParams;
 
@@ -56,7 +57,7 @@ fn main() {
     }
     if let Ok(out) = std::env::var("OUT") {
         let qa_fit: f64 = env("QA_FIT", 0.5);
-        let f = s.fit(1.0, 0.0, qa_fit / a);
+        let f = s.fit(1.0, 0.0, qa_fit / a, s.lattice());
         let area = s.lx * s.ly;
         let shown: Vec<_> = s.bins.iter().filter(|b| b.q * a < 1.0).collect();
         let x: Vec<f64> = shown.iter().map(|b| b.q.log10()).collect();
@@ -160,10 +161,15 @@ fn main() {
         println!("wrote {out}");
     }
     for qa_max in [0.4, 0.5, 0.6, 0.8] {
-        let f = s.fit(1.0, 0.0, qa_max / a);
-        println!(
-            "fit qa<{qa_max}: kappa {:.3} ± {:.3}  sigma {:.4} ± {:.4}  n {} chi2 {:.2}",
-            f.kappa, f.kappa_err, f.sigma, f.sigma_err, f.n_points, f.chi2_red
-        );
+        for (name, k) in [
+            ("lattice", s.lattice()),
+            ("continuum", Wavenumber::Continuum),
+        ] {
+            let f = s.fit(1.0, 0.0, qa_max / a, k);
+            println!(
+                "fit qa<{qa_max} ({name}): kappa {:.3} ± {:.3}  sigma {:.4} ± {:.4}  n {} chi2 {:.2}",
+                f.kappa, f.kappa_err, f.sigma, f.sigma_err, f.n_points, f.chi2_red
+            );
+        }
     }
 }

@@ -7,8 +7,8 @@
 const N = 24;
 const KAPPA = 20.0;
 const TAU = 0.0;
-const EQUIL = 10000;
-const SWEEPS = 60000;
+const EQUIL = 50000;
+const SWEEPS = 400000;
 const EVERY = 10;
 const SEED = 5;
 
@@ -28,9 +28,13 @@ mc.run(EQUIL + SWEEPS, EVERY, |mc| {
 });
 let a = block_average(areas);
 let q_max = 0.8 / 1.3;
-let f = spec.fit(#{ kT: 1.0, q_max: q_max });
 print(`box ${box0} -> ${mc.box}; projected area ${a.mean} ± ${a.std_error} (start ${box0[0] * box0[1]}); box acceptance ${mc.box_acceptance}`);
-print(`fit q < ${q_max}: kappa = ${f.kappa} ± ${f.kappa_err}, sigma = ${f.sigma} ± ${f.sigma_err}, chi2/dof ${f.chi2_red} (${f.bins} bins); input kappa ${KAPPA}`);
+// The default fit uses the lattice's own wavenumber (it removes the (q·a)²/8
+// discretisation bias); "continuum" fits in q² for comparison.
+for wavenumber in ["lattice", "continuum"] {
+    let f = spec.fit(#{ kT: 1.0, q_max: q_max, wavenumber: wavenumber });
+    print(`fit q < ${q_max} (${wavenumber}): kappa = ${f.kappa} ± ${f.kappa_err}, sigma = ${f.sigma} ± ${f.sigma_err}, chi2/dof ${f.chi2_red} (${f.bins} bins); input kappa ${KAPPA}`);
+}
 let q = []; let measured = []; let continuum = [];
 for b in spec.bins {
     if b.q < 1.0 {

@@ -10,6 +10,7 @@
 //! defaults below). See docs/apparent_kappa.md for the measured figures.
 
 use flippy::analysis::planar_run::{HeightWeights, PlanarRun};
+use flippy::analysis::spectrum::Wavenumber;
 use flippy::energy::{bending_energy, BendingScheme, Energy};
 use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
@@ -39,31 +40,27 @@ fn run(kappa: f64, scheme: BendingScheme) -> PlanarRun {
             ..McParams::default()
         },
         moves_per_flip: 4,
-        equilibration: env("SPEC_EQUIL", 10_000),
-        samples: env("SPEC_SAMPLES", 12_000),
+        equilibration: env("SPEC_EQUIL", 200_000),
+        samples: env("SPEC_SAMPLES", 200_000),
         every: 10,
         n_max: 5,
         weights: HeightWeights::ProjectedArea,
     }
 }
 
-/// Status (measured 2026-12-14 on the shared 2-core machine: 1.3·10⁵ move
-/// sweeps in 25 s idle, 52 s under load): input κ = 20 gives a fitted
-/// κ = 17.0 ± 0.6 (fluctuation tension σ = −0.13 ± 0.09, χ²/dof 1.06, 8 bins
-/// with q·a < 0.8), 15 % low, so this test FAILS. Ruled out: the
-/// discretization (static energy of a sinusoid within 1 % of the continuum at
-/// q·a = 0.26, 3.4 % at 0.52, 7.7 % at 0.8, on the perfect and on a
-/// fluid-randomised lattice alike, while the measured excess is flat in q), the
-/// estimator (uniform and projected-area weights agree within 2 %), the
-/// equilibration of the window (bins above q·a = 0.5 span 50–1000
-/// autocorrelation times; a 4.1·10⁵-sweep run gives 15.7 ± 0.5), the flips
-/// (none: same excess) and the move step. κ = 10, 40, 80 give 7.95 ± 0.36,
-/// 34.9 ± 1.8, 64.6 ± 4.1, and the other schemes show it too. The sampler itself
-/// is exact: one node against quadrature (tests/metropolis.rs), and the whole
-/// patch reaches the frozen-lattice harmonic spectrum as κ/kT grows (high-q
-/// excess 6.4 % at κ = 20, 2.0 % at κ = 80). The deficit is a kT-scale
-/// renormalization of the bare κ by the model's anharmonic part. Details and
-/// figures: docs/apparent_kappa.md.
+/// Measured 2026-12-15 (2.2·10⁶ move sweeps, 2·10⁵ discarded, 9 min on the
+/// shared 2-core machine; the longest modes' autocorrelation times are
+/// 1–3·10⁴ sweeps, so the earlier 1.3·10⁵-sweep runs had not sampled them):
+/// input κ = 20 gives κ = 18.55 ± 0.25 in the lattice wavenumber
+/// (σ = −0.28 ± 0.05, χ²/dof 0.69, 8 bins with q·a < 0.8), 7 % low: the test
+/// passes. Fitted in the continuum's q² the same bins give 17.06 ± 0.23, the
+/// (q·a)²/8 discretisation bias on top (see `Wavenumber`). Input κ = 10
+/// (`SPEC_KAPPA=10`) gives 8.77 ± 0.12, 12 % low, and FAILS: the remaining
+/// deficit is a kT-scale renormalization of the model (1.2–1.5 kT at both κ),
+/// so the 10 % holds from κ ≈ 15 kT up. The sampler is exact (one node against
+/// quadrature in tests/metropolis.rs; the whole patch reaches its frozen-lattice
+/// harmonic spectrum as κ/kT grows). Details and figures:
+/// docs/apparent_kappa.md.
 #[test]
 #[ignore]
 fn fitted_kappa_matches_input() {
@@ -88,11 +85,14 @@ fn fitted_kappa_matches_input() {
             if b.reliable { "" } else { "  (not reliable)" }
         );
     }
-    let fit = s.fit(1.0, 0.0, q_max);
-    println!(
-        "input κ = {kappa}: fitted κ = {:.3} ± {:.3}, fluctuation tension σ = {:.4} ± {:.4}, χ²/dof = {:.2} ({} bins, q·a < {qa_max})",
-        fit.kappa, fit.kappa_err, fit.sigma, fit.sigma_err, fit.chi2_red, fit.n_points
-    );
+    let continuum = s.fit(1.0, 0.0, q_max, Wavenumber::Continuum);
+    let fit = s.fit(1.0, 0.0, q_max, s.lattice());
+    for (name, f) in [("continuum q²", &continuum), ("lattice", &fit)] {
+        println!(
+            "input κ = {kappa}, {name}: fitted κ = {:.3} ± {:.3}, fluctuation tension σ = {:.4} ± {:.4}, χ²/dof = {:.2} ({} bins, q·a < {qa_max})",
+            f.kappa, f.kappa_err, f.sigma, f.sigma_err, f.chi2_red, f.n_points
+        );
+    }
     assert!(
         ((fit.kappa - kappa) / kappa).abs() < 0.10,
         "fitted κ = {} ± {} vs input {kappa}",

@@ -405,5 +405,6 @@ fn box_moves_and_height_spectra_name_what_is_wrong() {
         ("spectrum_of_sphere", M, "let s = height_spectrum();\ns.add(m)", &["height_spectrum.add: needs a periodic patch"]),
         ("spectrum_fit_early", P, "let s = height_spectrum();\ns.add(p);\ns.fit(#{ q_max: 1.0 })", &["height_spectrum.fit: needs at least 2 snapshots, has 1"]),
         ("spectrum_fit_no_q_max", P, "let s = height_spectrum();\ns.add(p);\ns.add(p);\ns.fit(#{})", &["height_spectrum.fit: missing required parameter `q_max`"]),
+        ("spectrum_fit_bad_wavenumber", P, "let s = height_spectrum();\ns.add(p);\ns.add(p);\ns.fit(#{ q_max: 1.0, wavenumber: \"grid\" })", &["height_spectrum.fit: `wavenumber` must be \"lattice\" or \"continuum\", got \"grid\""]),
     ]);
 }

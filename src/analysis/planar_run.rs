@@ -11,7 +11,9 @@
 
 use std::time::Instant;
 
-use super::spectrum::{fit_kappa_sigma, planar_height_spectrum, Fit, Mode, RadialBin};
+use super::spectrum::{
+    fit_kappa_sigma, mean_lattice_spacing, planar_height_spectrum, Fit, Mode, RadialBin, Wavenumber,
+};
 use super::stats::{autocorrelation_time, block_average, SOKAL_WINDOW_C};
 use crate::energy::{BendingScheme, Energy};
 use crate::geometry::Membrane;
@@ -87,6 +89,8 @@ pub struct PlanarSpectrum {
     pub lx: f64,
     /// Box side along y.
     pub ly: f64,
+    /// Nodes of the patch.
+    pub n_nodes: usize,
     /// Radial bins, ascending in q.
     pub bins: Vec<SpectrumBin>,
     /// Sweeps per second of wall-clock time over the whole run.
@@ -100,17 +104,27 @@ pub struct PlanarSpectrum {
 }
 
 impl PlanarSpectrum {
-    /// Fits `kT/(A⟨|h_q|²⟩) = κq⁴ + σq²` to the bins with `q_min < q < q_max`,
-    /// weighted by their block-averaged errors.
+    /// The patch's own lattice wavenumber: the perfect triangular lattice at
+    /// the patch's mean spacing (see [`Wavenumber`]).
+    pub fn lattice(&self) -> Wavenumber {
+        Wavenumber::TriangularLattice {
+            spacing: mean_lattice_spacing(self.lx * self.ly, self.n_nodes),
+        }
+    }
+
+    /// Fits `kT/(A⟨|h_q|²⟩) = κk⁴ + σk²` to the bins with `q_min < q < q_max`,
+    /// weighted by their block-averaged errors, with `k² = wavenumber.squared(q)`
+    /// ([`Wavenumber::Continuum`] for `q²`, [`PlanarSpectrum::lattice`] to
+    /// remove the lattice's finite-q bias).
     #[allow(non_snake_case)]
-    pub fn fit(&self, kT: f64, q_min: f64, q_max: f64) -> Fit {
+    pub fn fit(&self, kT: f64, q_min: f64, q_max: f64, wavenumber: Wavenumber) -> Fit {
         let bins: Vec<RadialBin> = self
             .bins
             .iter()
             .filter(|b| b.q > q_min)
             .map(|b| (b.q, b.mean, b.std_error, b.modes))
             .collect();
-        fit_kappa_sigma(&bins, kT, self.lx * self.ly, q_max)
+        fit_kappa_sigma(&bins, kT, self.lx * self.ly, q_max, wavenumber)
     }
 
     /// The continuum prediction `kT/(A(κq⁴ + σq²))` at `q`.
@@ -252,6 +266,7 @@ impl PlanarRun {
         Ok(PlanarSpectrum {
             lx,
             ly,
+            n_nodes: m.n_nodes(),
             bins,
             sweeps_per_second: sweeps as f64 / elapsed.max(1e-9),
             move_acceptance: mc.stats().moves.acceptance(),
@@ -351,6 +366,7 @@ mod tests {
         let mut s = PlanarSpectrum {
             lx: 20.0,
             ly: 17.0,
+            n_nodes: 400,
             bins: Vec::new(),
             sweeps_per_second: 1.0,
             move_acceptance: 0.5,
@@ -377,11 +393,11 @@ mod tests {
             s.helfrich(q, kT, kappa, sigma),
             kT / (20.0 * 17.0 * (kappa * q.powi(4) + sigma * q * q))
         );
-        let f = s.fit(kT, 0.5 * q1, 10.0);
+        let f = s.fit(kT, 0.5 * q1, 10.0, Wavenumber::Continuum);
         assert_eq!(f.n_points, 6);
         assert!((f.kappa - kappa).abs() < 1e-9 * kappa, "{f:?}");
         assert!((f.sigma - sigma).abs() < 1e-9, "{f:?}");
         // q_min above the first bin leaves it out.
-        assert_eq!(s.fit(kT, 1.5 * q1, 10.0).n_points, 5);
+        assert_eq!(s.fit(kT, 1.5 * q1, 10.0, Wavenumber::Continuum).n_points, 5);
     }
 }

@@ -3,7 +3,8 @@
 //! This module owns
 //! - the planar height spectrum of a periodic patch ([`planar_height_spectrum`]),
 //!   its time and radial average ([`SpectrumAccumulator`], [`radial_average`]) and the
-//!   Helfrich fit `kT/(A⟨|h_q|²⟩) = κq⁴ + σq²` ([`fit_kappa_sigma`]);
+//!   Helfrich fit `kT/(A⟨|h_q|²⟩) = κq⁴ + σq²` ([`fit_kappa_sigma`]), in the
+//!   continuum's q² or in the triangular lattice's own wavenumber ([`Wavenumber`]);
 //! - real spherical harmonics ([`real_spherical_harmonics`]), the mode amplitudes of a
 //!   quasi-spherical vesicle ([`spherical_harmonic_amplitudes`]) and the
 //!   Milner–Safran fit ([`fit_milner_safran`]).
@@ -321,8 +322,69 @@ pub struct Fit {
     pub chi2_red: f64,
 }
 
-/// Weighted linear least squares of `y = kT/(A⟨|h_q|²⟩) = κq⁴ + σq²` over
-/// `0 < q < q_max`.
+/// Which squared wavenumber `k²(q)` the Helfrich fit puts in place of `q²`.
+///
+/// On a triangulated patch the cotangent (Meyer) Laplacian of a plane wave of
+/// wave number `q` is not `−q²` but `−λ(q)`, with `λ(q) = q² − q⁴a²/16 + …` for
+/// bond length `a`. The harmonic spectrum of the lattice is therefore
+/// `kT/(A(κλ² + σλ))`, which a fit in `q²` reads as a κ that is too small by
+/// the factor `(λ/q²)² ≈ 1 − (qa)²/8`: 3.4 % at q·a = 0.52, 8 % at 0.8
+/// (docs/apparent_kappa.md measures exactly this on frozen thermal lattices,
+/// which agree with the perfect lattice to 0.4 % at q·a ≤ 0.8). Both forms tend
+/// to the same κ as q → 0; the lattice form removes the known finite-q bias
+/// instead of leaving it to a smaller `q_max` and a larger error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Wavenumber {
+    /// `k² = q²`, the continuum formula.
+    Continuum,
+    /// `k² = λ(q) = 4(1 − J₀(qa))/a²`: the Laplacian eigenvalue of the perfect
+    /// triangular lattice of bond length `spacing`, averaged over the wave's
+    /// direction (the six neighbours give `(2/(3a²)) Σ (1 − cos q·e)`, whose
+    /// direction average is this; it is isotropic up to O(q⁶a⁴)). For a thermal
+    /// patch use the mean spacing `√(2·lx·ly/(√3·N))` ([`mean_lattice_spacing`]).
+    TriangularLattice {
+        /// Bond length a of the lattice.
+        spacing: f64,
+    },
+}
+
+impl Wavenumber {
+    /// The squared wavenumber `k²` that stands for `q²` in the fit.
+    pub fn squared(self, q: f64) -> f64 {
+        match self {
+            Wavenumber::Continuum => q * q,
+            Wavenumber::TriangularLattice { spacing: a } => {
+                4.0 * (1.0 - bessel_j0(q * a)) / (a * a)
+            }
+        }
+    }
+}
+
+/// Bond length of the perfect triangular lattice with `n_nodes` nodes on the
+/// projected area `area` (each node owns √3a²/2): the spacing a thermal patch
+/// has on average.
+pub fn mean_lattice_spacing(area: f64, n_nodes: usize) -> f64 {
+    (2.0 * area / (3f64.sqrt() * n_nodes as f64)).sqrt()
+}
+
+/// Bessel function J₀(x) by its power series Σ (−x²/4)ᵏ/(k!)², summed until
+/// the terms fall below 1e-18; accurate to ~1e-13 for |x| ≤ 8, which covers every wave
+/// below the lattice's zone edge (q·a ≤ 4π/√3 ≈ 7.3).
+fn bessel_j0(x: f64) -> f64 {
+    let y = -0.25 * x * x;
+    let (mut sum, mut term, mut k) = (1.0f64, 1.0f64, 0.0f64);
+    // |J₀| ≤ 1, so an absolute bound on the last term is the right one (also at
+    // the zeros of J₀); the factorials make every series end.
+    while term.abs() > 1e-18 {
+        k += 1.0;
+        term *= y / (k * k);
+        sum += term;
+    }
+    sum
+}
+
+/// Weighted linear least squares of `y = kT/(A⟨|h_q|²⟩) = κk⁴ + σk²` over
+/// `0 < q < q_max`, with `k² = wavenumber.squared(q)` (`q²` in the continuum).
 ///
 /// The error of `y` is `y·(se/⟨|h_q|²⟩)` (relative error of the bin; `1/√count` if the
 /// bin has no usable error). Weighting by the data's own `y` favours bins that
@@ -330,7 +392,13 @@ pub struct Fit {
 /// model value of `y` (iteratively reweighted least squares). Errors are the square
 /// roots of the covariance diagonal. Fewer than two usable bins give NaN.
 #[allow(non_snake_case)]
-pub fn fit_kappa_sigma(binned: &[RadialBin], kT: f64, area: f64, q_max: f64) -> Fit {
+pub fn fit_kappa_sigma(
+    binned: &[RadialBin],
+    kT: f64,
+    area: f64,
+    q_max: f64,
+    wavenumber: Wavenumber,
+) -> Fit {
     let rows: Vec<FitRow> = binned
         .iter()
         .filter(|b| b.0 > 0.0 && b.0 < q_max && b.1 > 0.0 && b.3 > 0)
@@ -340,9 +408,10 @@ pub fn fit_kappa_sigma(binned: &[RadialBin], kT: f64, area: f64, q_max: f64) -> 
             } else {
                 1.0 / (count as f64).sqrt()
             };
+            let k2 = wavenumber.squared(q);
             FitRow {
-                q4: q.powi(4),
-                q2: q * q,
+                q4: k2 * k2,
+                q2: k2,
                 y: kT / (area * p),
                 rel,
             }
@@ -878,7 +947,7 @@ mod tests {
         }
         let bins = acc.binned();
         let q_max = 2.0 * PI / l * 4.5;
-        let fit = fit_kappa_sigma(&bins, kT, area, q_max);
+        let fit = fit_kappa_sigma(&bins, kT, area, q_max, Wavenumber::Continuum);
         eprintln!(
             "synthetic planar: κ = {:.3} ± {:.3} (10), σ = {:.3} ± {:.3} (2), {} bins, χ²_red = {:.2}",
             fit.kappa, fit.kappa_err, fit.sigma, fit.sigma_err, fit.n_points, fit.chi2_red
@@ -886,6 +955,95 @@ mod tests {
         assert!((fit.kappa - kappa).abs() < 0.08 * kappa);
         assert!((fit.kappa - kappa).abs() < 3.5 * fit.kappa_err);
         assert!((fit.sigma - sigma).abs() < 0.3 * sigma);
+    }
+
+    #[test]
+    fn bessel_j0_matches_tabulated_values() {
+        // Abramowitz & Stegun table 9.1 and the first zero j₀,₁.
+        for (x, j) in [
+            (0.0, 1.0),
+            (1.0, 0.765_197_686_557_966_6),
+            (2.404_825_557_695_773, 0.0),
+            (5.0, -0.177_596_771_314_338_3),
+        ] {
+            assert!(
+                (bessel_j0(x) - j).abs() < 1e-13,
+                "J0({x}) = {}",
+                bessel_j0(x)
+            );
+        }
+    }
+
+    /// The lattice wavenumber is the one the Meyer energy of a flat patch
+    /// actually has: a small wave h = ε cos(q·x) costs ¼κλ²ε²·lx·ly exactly
+    /// (at linear order), with λ the lattice Laplacian's eigenvalue along the
+    /// wave, and the direction average differs from it only at O(q⁶a⁴).
+    #[test]
+    fn triangular_lattice_wavenumber_is_the_meyer_energy_of_a_wave() {
+        use crate::geometry::Membrane;
+        use crate::mesh::{periodic_patch, Boundary, Vec3};
+        let a = 1.3;
+        let mut m = Membrane::new(periodic_patch(24, 24, a).unwrap());
+        let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
+            unreachable!()
+        };
+        let flat: Vec<Vec3> = m.mesh().positions().to_vec();
+        let eps = 1e-3;
+        for (nx, ny) in [(1, 0), (3, 0), (2, 2), (0, 4), (5, 3)] {
+            let q = Vec3::new(2.0 * PI * nx as f64 / lx, 2.0 * PI * ny as f64 / ly, 0.0);
+            let pos = flat
+                .iter()
+                .map(|p| Vec3::new(p.x, p.y, eps * (q.x * p.x + q.y * p.y).cos()))
+                .collect();
+            m.set_positions(pos);
+            // The six bond vectors of the perfect lattice.
+            let lambda_dir: f64 = (0..6)
+                .map(|k| {
+                    let t = PI / 3.0 * k as f64;
+                    1.0 - (a * (q.x * t.cos() + q.y * t.sin())).cos()
+                })
+                .sum::<f64>()
+                * 2.0
+                / (3.0 * a * a);
+            let e = m.totals().unit_bending / (0.25 * eps * eps * lx * ly);
+            assert!(
+                (e / (lambda_dir * lambda_dir) - 1.0).abs() < 1e-5,
+                "mode ({nx}, {ny}): energy factor {e} vs λ² {}",
+                lambda_dir * lambda_dir
+            );
+            let qn = q.norm();
+            let lattice = Wavenumber::TriangularLattice { spacing: a }.squared(qn);
+            let aniso = (lattice / lambda_dir - 1.0).abs();
+            assert!(
+                aniso < 2e-3 * (qn * a).powi(4),
+                "mode ({nx}, {ny}): {aniso}"
+            );
+            assert_eq!(Wavenumber::Continuum.squared(qn), qn * qn);
+        }
+        assert!((mean_lattice_spacing(lx * ly, m.n_nodes()) - a).abs() < 1e-12);
+    }
+
+    /// A spectrum that is exactly the lattice's harmonic one: the lattice fit
+    /// returns κ and σ, the continuum fit reads a κ that is too small.
+    #[test]
+    #[allow(non_snake_case)]
+    fn lattice_fit_removes_the_discretisation_bias() {
+        let (kT, area, kappa, sigma, a) = (1.0, 800.0, 20.0, 0.1, 1.3);
+        let lattice = Wavenumber::TriangularLattice { spacing: a };
+        let bins: Vec<RadialBin> = (1..12)
+            .map(|k| {
+                let q = 0.05 * k as f64;
+                let l = lattice.squared(q);
+                let p = kT / (area * (kappa * l * l + sigma * l));
+                (q, p, 0.02 * p, 4)
+            })
+            .collect();
+        let q_max = 0.8 / a;
+        let exact = fit_kappa_sigma(&bins, kT, area, q_max, lattice);
+        assert!((exact.kappa - kappa).abs() < 1e-9 * kappa, "{exact:?}");
+        assert!((exact.sigma - sigma).abs() < 1e-9, "{exact:?}");
+        let naive = fit_kappa_sigma(&bins, kT, area, q_max, Wavenumber::Continuum);
+        assert!(naive.kappa < 0.97 * kappa, "{naive:?}");
     }
 
     #[test]
@@ -899,11 +1057,15 @@ mod tests {
                 (q, p, 0.1 * p, 10)
             })
             .collect();
-        let fit = fit_kappa_sigma(&bins, kT, area, 1.0);
+        let fit = fit_kappa_sigma(&bins, kT, area, 1.0, Wavenumber::Continuum);
         assert!((fit.kappa - kappa).abs() < 1e-9 * kappa);
         assert!((fit.sigma - sigma).abs() < 1e-9);
         assert_eq!(fit.n_points, 19);
-        assert!(fit_kappa_sigma(&bins[..1], kT, area, 1.0).kappa.is_nan());
+        assert!(
+            fit_kappa_sigma(&bins[..1], kT, area, 1.0, Wavenumber::Continuum)
+                .kappa
+                .is_nan()
+        );
     }
 
     #[test]

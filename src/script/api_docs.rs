@@ -129,7 +129,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("add", "spec.add(mesh)", "add one snapshot of a periodic patch to the height spectrum"),
     ("snapshots", "spec.snapshots", "snapshots added so far"),
     ("bins", "spec.bins -> [#{q, mean, std_error, modes, tau}]", "radially binned lx·ly⟨|h_q|²⟩ with block-averaged errors; tau: autocorrelation time in snapshots"),
-    ("fit", "spec.fit(#{kT, q_max}) -> #{kappa, kappa_err, sigma, sigma_err, chi2_red, bins}", "weighted fit of kT/(κq⁴ + σq²) over q < q_max"),
+    ("fit", "spec.fit(#{kT, q_max, wavenumber}) -> #{kappa, kappa_err, sigma, sigma_err, chi2_red, bins}", "weighted fit of kT/(κk⁴ + σk²) over q < q_max; k² is the triangular lattice's Laplacian eigenvalue 4(1 − J₀(qa))/a² at the mean spacing (wavenumber: \"lattice\", default; removes the ≈ (qa)²/8 discretisation bias) or q² (\"continuum\")"),
     ("milner_safran_fit", "milner_safran_fit(means, kT, l_lo, l_hi) -> #{kappa, sigma_bar, model}", "fit ⟨|u_lm|²⟩ = kT / (κ (l−1)(l+2)(l(l+1) + σ̄))"),
     ("spheroid_bending_energy", "spheroid_bending_energy(a, c)", "exact ½∮(2H)²dA of the spheroid x = y = a, z = c"),
     ("axisymmetric_reference", "axisymmetric_reference(v, \"oblate\"|\"prolate\"|\"stomatocyte\")", "minimum-energy axisymmetric vesicle at reduced volume v: #{reduced_energy, contour, ...}"),

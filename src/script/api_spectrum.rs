@@ -1,6 +1,7 @@
 //! Script access to the height-fluctuation spectrum of a periodic patch
 //! (DESIGN.md §6): an accumulator that takes snapshots of a mesh, bins
-//! lx·ly·|h_q|² radially and fits κ and σ to kT/(κq⁴ + σq²).
+//! lx·ly·|h_q|² radially and fits κ and σ to kT/(κk⁴ + σk²), with k² the
+//! triangular lattice's own wavenumber (default) or the continuum's q².
 //!
 //! Each snapshot is scaled by its own projected area lx·ly, so the
 //! accumulator also serves a fluctuating box (frame tension): there the q of a
@@ -12,7 +13,7 @@
 use super::convert::{err, Params, SResult};
 use super::handles::MeshHandle;
 use crate::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
-use crate::analysis::spectrum::{fit_kappa_sigma, RadialBin};
+use crate::analysis::spectrum::{fit_kappa_sigma, mean_lattice_spacing, RadialBin, Wavenumber};
 use crate::analysis::stats::{block_average, integrated_autocorrelation_time};
 use crate::mesh::Boundary;
 use rhai::{Array, Dynamic, Engine, Map, INT};
@@ -31,6 +32,10 @@ struct Spectrum {
     /// |q| values, which only a fixed box keeps.
     first_box: Option<(f64, f64)>,
     snapshots: usize,
+    /// Σ over snapshots of the mean lattice spacing √(2·lx·ly/(√3·N)); a box
+    /// move scales q and the spacing inversely, so q·a of a mode is fixed and
+    /// the mean spacing serves every snapshot's lattice wavenumber.
+    spacing_sum: f64,
     /// Bins sorted by key: (key, Σq over entries, entries, per-snapshot means).
     bins: Vec<(i64, f64, usize, Vec<f64>)>,
 }
@@ -83,6 +88,7 @@ fn new_spectrum(map: Map) -> SResult<SpectrumHandle> {
         bin_width,
         first_box: None,
         snapshots: 0,
+        spacing_sum: 0.0,
         bins: Vec::new(),
     }))))
 }
@@ -129,6 +135,7 @@ fn add_snapshot(spec: &SpectrumHandle, mesh: &MeshHandle) -> SResult<()> {
         b.3.push(sum_p / c as f64);
     }
     s.snapshots += 1;
+    s.spacing_sum += mean_lattice_spacing(lx * ly, m.n_nodes());
     Ok(())
 }
 
@@ -152,7 +159,7 @@ fn bins(spec: &SpectrumHandle) -> Array {
 }
 
 fn fit(spec: &SpectrumHandle, map: Map) -> SResult<Map> {
-    let p = Params::new("height_spectrum.fit", map, &["kT", "q_max"])?;
+    let p = Params::new("height_spectrum.fit", map, &["kT", "q_max", "wavenumber"])?;
     let kt = p.positive("kT", Some(1.0))?;
     let q_max = p.positive("q_max", None)?;
     let s = spec.0.borrow();
@@ -162,8 +169,19 @@ fn fit(spec: &SpectrumHandle, map: Map) -> SResult<Map> {
             s.snapshots
         ));
     }
+    let wavenumber = match p.opt_str("wavenumber")?.as_deref() {
+        None | Some("lattice") => Wavenumber::TriangularLattice {
+            spacing: s.spacing_sum / s.snapshots as f64,
+        },
+        Some("continuum") => Wavenumber::Continuum,
+        Some(other) => {
+            return err(format!(
+                "height_spectrum.fit: `wavenumber` must be \"lattice\" or \"continuum\", got \"{other}\""
+            ))
+        }
+    };
     // The bins already hold lx·ly·|h_q|²: fit with unit area.
-    let f = fit_kappa_sigma(&s.binned(), kt, 1.0, q_max);
+    let f = fit_kappa_sigma(&s.binned(), kt, 1.0, q_max, wavenumber);
     if !f.kappa.is_finite() {
         return err(format!(
             "height_spectrum.fit: fewer than two usable bins below q_max = {q_max}"
