@@ -1,9 +1,12 @@
 // A tensionless periodic membrane: the box (projected area) is sampled by box
 // moves at frame tension τ = 0, and the height spectrum is fitted to
-// kT / (κq⁴ + σq²). The fitted σ is the fluctuation tension, which need not
-// equal the frame tension (measured here: 0.50 ± 0.07 at τ = 0, the box 2.5 %
-// larger than the lattice's); the fitted κ is the model's macroscopic rigidity,
-// a few kT below the input (16.9 ± 0.7 for 20; docs/apparent_kappa.md).
+// kT / (κk⁴ + σk²) in the lattice's wavenumber k. The fitted σ is the
+// fluctuation tension, which need not equal the frame tension; the fitted κ is
+// the model's macroscopic rigidity, a kT or two below the input.
+// Measured (4.5·10⁵ sweeps, 4 min): box 2.0 % larger than the lattice's,
+// κ = 17.8 ± 0.5, σ = 0.37 ± 0.11, χ²/dof 3.8 (the longest modes' errors are
+// still under-estimated); in q² the same bins give κ = 16.3 ± 0.5
+// (docs/apparent_kappa.md).
 const N = 24;
 const KAPPA = 20.0;
 const TAU = 0.0;
