@@ -1,14 +1,17 @@
 // A tensionless periodic membrane: the box (projected area) is sampled by box
 // moves at frame tension τ = 0, and the height spectrum is fitted to
-// kT / (κq⁴ + σq²). The fitted σ is the fluctuation tension, which need not
-// equal the frame tension (measured here: 0.50 ± 0.07 at τ = 0, the box 2.5 %
-// larger than the lattice's); the fitted κ is the model's macroscopic rigidity,
-// a few kT below the input (16.9 ± 0.7 for 20; docs/apparent_kappa.md).
+// kT / (κk⁴ + σk²) in the lattice's wavenumber k. The fitted σ is the
+// fluctuation tension, which need not equal the frame tension; the fitted κ is
+// the model's macroscopic rigidity, a kT or two below the input.
+// Measured (4.5·10⁵ sweeps, 4 min): box 2.0 % larger than the lattice's,
+// κ = 17.8 ± 0.5, σ = 0.37 ± 0.11, χ²/dof 3.8 (the longest modes' errors are
+// still under-estimated); in q² the same bins give κ = 16.3 ± 0.5
+// (docs/apparent_kappa.md).
 const N = 24;
 const KAPPA = 20.0;
 const TAU = 0.0;
-const EQUIL = 10000;
-const SWEEPS = 60000;
+const EQUIL = 50000;
+const SWEEPS = 400000;
 const EVERY = 10;
 const SEED = 5;
 
@@ -28,9 +31,13 @@ mc.run(EQUIL + SWEEPS, EVERY, |mc| {
 });
 let a = block_average(areas);
 let q_max = 0.8 / 1.3;
-let f = spec.fit(#{ kT: 1.0, q_max: q_max });
 print(`box ${box0} -> ${mc.box}; projected area ${a.mean} ± ${a.std_error} (start ${box0[0] * box0[1]}); box acceptance ${mc.box_acceptance}`);
-print(`fit q < ${q_max}: kappa = ${f.kappa} ± ${f.kappa_err}, sigma = ${f.sigma} ± ${f.sigma_err}, chi2/dof ${f.chi2_red} (${f.bins} bins); input kappa ${KAPPA}`);
+// The default fit uses the lattice's own wavenumber (it removes the (q·a)²/8
+// discretisation bias); "continuum" fits in q² for comparison.
+for wavenumber in ["lattice", "continuum"] {
+    let f = spec.fit(#{ kT: 1.0, q_max: q_max, wavenumber: wavenumber });
+    print(`fit q < ${q_max} (${wavenumber}): kappa = ${f.kappa} ± ${f.kappa_err}, sigma = ${f.sigma} ± ${f.sigma_err}, chi2/dof ${f.chi2_red} (${f.bins} bins); input kappa ${KAPPA}`);
+}
 let q = []; let measured = []; let continuum = [];
 for b in spec.bins {
     if b.q < 1.0 {
