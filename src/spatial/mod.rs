@@ -246,9 +246,10 @@ impl CellList {
     /// within range, so it may be slow. Positions are the list's own copies,
     /// as of the last [`CellList::update`].
     ///
-    /// Visits the 2 × 2 × 2 cells of [`CellList::first_of_two`] on each
-    /// axis, exact also for a point outside the grid. (In a periodic box one
-    /// cell wide a cell is visited twice: harmless for an `any` query.)
+    /// Visits the 2 × 2 × 2 block of cells nearest `p` (per axis, the cell of
+    /// `p` and its neighbour on `p`'s side), exact also for a point outside
+    /// the grid. (In a periodic box one cell wide a cell is visited twice:
+    /// harmless for an `any` query.)
     #[inline]
     pub fn any_within(&self, mesh: &Mesh, p: &Vec3, r2: f64, skip: impl Fn(u32) -> bool) -> bool {
         debug_assert!(r2 <= self.radius * self.radius);
