@@ -1,12 +1,13 @@
 //! Height-fluctuation spectrum of a periodic planar membrane (DESIGN.md §6):
-//! the bending rigidity fitted to ⟨|h_q|²⟩ = kT / (L² (κq⁴ + σq²)) must match the
+//! the bending rigidity fitted to ⟨|h_q|²⟩ = kT / (L² (κk⁴ + σk²)), with k² the
+//! triangular lattice's Laplacian eigenvalue (→ q² as q → 0), must match the
 //! input κ within 10 %, and the static energy of a small sinusoid must match the
 //! continuum for every bending scheme (Kantor–Nelson: κ = √3λ/2 on the flat
 //! triangular lattice, Seung & Nelson 1988 / Gompper & Kroll 1996).
 //!
 //! The thermal test is long: run it with
 //! `cargo test --release --test planar_spectrum -- --ignored --nocapture`
-//! (env vars SPEC_KAPPA, SPEC_A, SPEC_EQUIL, SPEC_SAMPLES, SPEC_QA override the
+//! (env vars SPEC_KAPPA, SPEC_A, SPEC_SEED, SPEC_EQUIL, SPEC_SAMPLES, SPEC_QA override the
 //! defaults below). See docs/apparent_kappa.md for the measured figures.
 
 use flippy::analysis::planar_run::{HeightWeights, PlanarRun};
@@ -36,7 +37,7 @@ fn run(kappa: f64, scheme: BendingScheme) -> PlanarRun {
         sigma: 0.0,
         params: McParams {
             step: 0.3,
-            seed: 5,
+            seed: env("SPEC_SEED", 5),
             ..McParams::default()
         },
         moves_per_flip: 4,
@@ -53,7 +54,8 @@ fn run(kappa: f64, scheme: BendingScheme) -> PlanarRun {
 /// 1–3·10⁴ sweeps, so the earlier 1.3·10⁵-sweep runs had not sampled them):
 /// input κ = 20 gives κ = 18.55 ± 0.25 in the lattice wavenumber
 /// (σ = −0.28 ± 0.05, χ²/dof 0.69, 8 bins with q·a < 0.8), 7 % low: the test
-/// passes. Fitted in the continuum's q² the same bins give 17.06 ± 0.23, the
+/// passes (`SPEC_SEED=6`: 18.93 ± 0.26). Fitted in the continuum's q² the same
+/// bins give 17.06 ± 0.23, the
 /// (q·a)²/8 discretisation bias on top (see `Wavenumber`). Input κ = 10
 /// (`SPEC_KAPPA=10`) gives 8.77 ± 0.12, 12 % low, and FAILS: the remaining
 /// deficit is a kT-scale renormalization of the model (1.2–1.5 kT at both κ),
