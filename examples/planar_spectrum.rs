@@ -70,16 +70,17 @@ fn main() {
             .iter()
             .map(|b| (area * (b.mean + 2.0 * b.std_error)).log10())
             .collect();
-        let fit: Vec<f64> = shown
-            .iter()
-            .map(|b| (area * s.helfrich(b.q, 1.0, f.kappa, f.sigma)).log10())
-            .collect();
-        let input: Vec<f64> = shown
-            .iter()
-            .map(|b| (area * s.helfrich(b.q, 1.0, kappa, f.sigma)).log10())
-            .collect();
+        // The fitted model is kT/(A(κk⁴ + σk²)) in the lattice wavenumber k,
+        // so the curves are drawn in it too.
+        let wn = s.lattice();
+        let model = |q: f64, kap: f64| {
+            let k2 = wn.squared(q);
+            (1.0 / (kap * k2 * k2 + f.sigma * k2)).log10()
+        };
+        let fit: Vec<f64> = shown.iter().map(|b| model(b.q, f.kappa)).collect();
+        let input: Vec<f64> = shown.iter().map(|b| model(b.q, kappa)).collect();
         let fit_name = format!(
-            "fit qa<{qa_fit}: κ={:.2}±{:.2}, σ={:.3}",
+            "lattice fit qa<{qa_fit}: κ={:.2}±{:.2}, σ={:.3}",
             f.kappa, f.kappa_err, f.sigma
         );
         let input_name = format!("input κ={kappa}, fitted σ");
