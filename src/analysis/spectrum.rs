@@ -367,20 +367,18 @@ pub fn mean_lattice_spacing(area: f64, n_nodes: usize) -> f64 {
     (2.0 * area / (3f64.sqrt() * n_nodes as f64)).sqrt()
 }
 
-/// Bessel function J₀(x) by its power series Σ (−x²/4)ᵏ/(k!)², summed until
-/// the terms fall below 1e-18; accurate to ~1e-13 for |x| ≤ 8, which covers every wave
-/// below the lattice's zone edge (q·a ≤ 4π/√3 ≈ 7.3).
+/// Bessel function J₀(x) = (1/2π)∫₀^{2π} cos(x sin θ) dθ by the trapezoidal
+/// rule, which is exact for a periodic integrand up to aliasing of order
+/// J_M(x): with M = 32 + 2⌈|x|⌉ points that is below 1e-15 for every x (a power
+/// series would lose all digits to cancellation beyond x ≈ 20, which modes
+/// past the lattice's zone edge reach when `n_max` is large).
 fn bessel_j0(x: f64) -> f64 {
-    let y = -0.25 * x * x;
-    let (mut sum, mut term, mut k) = (1.0f64, 1.0f64, 0.0f64);
-    // |J₀| ≤ 1, so an absolute bound on the last term is the right one (also at
-    // the zeros of J₀); the factorials make every series end.
-    while term.abs() > 1e-18 {
-        k += 1.0;
-        term *= y / (k * k);
-        sum += term;
-    }
-    sum
+    let m = 32 + 2 * x.abs().min(1.0e6).ceil() as usize;
+    let h = 2.0 * PI / m as f64;
+    (0..m)
+        .map(|k| (x * (h * (k as f64 + 0.5)).sin()).cos())
+        .sum::<f64>()
+        / m as f64
 }
 
 /// Weighted linear least squares of `y = kT/(A⟨|h_q|²⟩) = κk⁴ + σk²` over
@@ -959,12 +957,15 @@ mod tests {
 
     #[test]
     fn bessel_j0_matches_tabulated_values() {
-        // Abramowitz & Stegun table 9.1 and the first zero j₀,₁.
+        // Abramowitz & Stegun table 9.1, the first zero j₀,₁, and two large
+        // arguments (80-digit power series).
         for (x, j) in [
             (0.0, 1.0),
             (1.0, 0.765_197_686_557_966_6),
             (2.404_825_557_695_773, 0.0),
             (5.0, -0.177_596_771_314_338_3),
+            (20.0, 0.167_024_664_340_583_15),
+            (50.0, 0.055_812_327_669_251_815),
         ] {
             assert!(
                 (bessel_j0(x) - j).abs() < 1e-13,
