@@ -4,28 +4,13 @@
 //! anharmonic part of the model, which should fall like kT/κ.
 //! Env: KAPPA, A, L_MAX, SEED, SWEEPS (a fifth discarded), FLIPS (1 = one flip
 //! sweep every four move sweeps, 0 = none).
-use flippy::energy::Energy;
-use flippy::geometry::Membrane;
-use flippy::mc::{McParams, Updater};
-use flippy::mesh::periodic_patch;
 mod common;
-use common::env;
+use common::{bending_patch, env};
 fn main() {
     let kappa: f64 = env("KAPPA", 20.0);
     let sweeps: usize = env("SWEEPS", 20000);
     let flips: bool = env("FLIPS", 1) == 1;
-    let mut m = Membrane::new(periodic_patch(24, 24, env("A", 1.3)).unwrap());
-    let energy = Energy {
-        kappa: Some(kappa),
-        ..Energy::default()
-    };
-    let params = McParams {
-        step: 0.3,
-        seed: env("SEED", 3),
-        l_max: env("L_MAX", 1.7),
-        ..McParams::default()
-    };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
+    let (mut m, mut mc, _, _) = bending_patch(24, env("A", 1.3), kappa, 0.3, 3, 0);
     let n = m.n_nodes() as f64;
     let (mut s, mut c, mut a) = (0.0, 0usize, 0.0);
     for k in 0..sweeps {

@@ -13,15 +13,12 @@
 use flippy::analysis::planar_run::HeightWeights;
 use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
 use flippy::analysis::stats::TimeSeries;
-use flippy::energy::Energy;
-use flippy::geometry::Membrane;
-use flippy::mc::{McParams, Updater};
-use flippy::mesh::{periodic_patch, Boundary, Vec3};
+use flippy::mesh::Vec3;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 mod common;
-use common::{env, push_scaled_spectrum};
+use common::{bending_patch, env, push_scaled_spectrum};
 
 fn main() {
     let n: usize = env("N", 24);
@@ -30,24 +27,7 @@ fn main() {
     let n_max: usize = env("NMAX", 5);
     let mode: String = env("MODE", "z".to_string());
     let step: f64 = env("STEP", 0.3);
-    let mut m = Membrane::new(periodic_patch(n, n, a).unwrap());
-    let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
-        unreachable!()
-    };
-    let energy = Energy {
-        kappa: Some(kappa),
-        ..Energy::default()
-    };
-    let params = McParams {
-        step,
-        l_max: env("L_MAX", 1.7),
-        seed: env("SEED", 7),
-        ..McParams::default()
-    };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
-    for _ in 0..env("EQUIL", 3000u64) {
-        mc.sweep(&mut m).unwrap();
-    }
+    let (mut m, mut mc, lx, ly) = bending_patch(n, a, kappa, step, 7, env("EQUIL", 3000));
     m.set_positions(flat_positions(m.mesh()));
     let frozen = quenched_height_spectrum(&m, kappa, n_max, HeightWeights::ProjectedArea).unwrap();
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(env("SEED", 7u64) + 1000);

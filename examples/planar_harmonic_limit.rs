@@ -12,35 +12,15 @@
 use flippy::analysis::planar_run::HeightWeights;
 use flippy::analysis::quenched::{flat_positions, quenched_height_spectrum};
 use flippy::analysis::stats::TimeSeries;
-use flippy::energy::Energy;
-use flippy::geometry::Membrane;
-use flippy::mc::{McParams, Updater};
-use flippy::mesh::{periodic_patch, Boundary};
 mod common;
-use common::{env, push_scaled_spectrum};
+use common::{bending_patch, env, push_scaled_spectrum};
 fn main() {
     let a: f64 = env("A", 1.3);
     let kappa: f64 = env("KAPPA", 20.0);
     let n_max = 5;
     let mode: String = env("MODE", "fluid".to_string());
-    let mut m = Membrane::new(periodic_patch(24, 24, a).unwrap());
-    let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
-        unreachable!()
-    };
-    let energy = Energy {
-        kappa: Some(kappa),
-        ..Energy::default()
-    };
-    let params = McParams {
-        step: env("STEP", 0.3),
-        l_max: env("L_MAX", 1.7),
-        seed: env("SEED", 7),
-        ..McParams::default()
-    };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
-    for _ in 0..env("EQUIL", 10000u64) {
-        mc.sweep(&mut m).unwrap();
-    }
+    let (mut m, mut mc, lx, ly) =
+        bending_patch(24, a, kappa, env("STEP", 0.3), 7, env("EQUIL", 10000));
     let sweeps: u64 = env("SWEEPS", 100000);
     let every: u64 = env("EVERY", 10);
     let fevery: u64 = env("FEVERY", 5000);

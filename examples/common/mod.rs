@@ -10,6 +10,43 @@ pub fn env<T: std::str::FromStr>(k: &str, d: T) -> T {
         .unwrap_or(d)
 }
 
+/// The thermal scene of the planar examples: an `n` × `n` periodic patch at
+/// spacing `a` under Meyer bending κ alone, node step `step`, bond window
+/// [1, `L_MAX`] (env, default 1.7) and seed `SEED` (env, default `seed`),
+/// equilibrated by `equil` standard sweeps. Returns the membrane, its updater
+/// and the box sides.
+#[allow(dead_code)]
+pub fn bending_patch(
+    n: usize,
+    a: f64,
+    kappa: f64,
+    step: f64,
+    seed: u64,
+    equil: u64,
+) -> (flippy::geometry::Membrane, flippy::mc::Updater, f64, f64) {
+    use flippy::energy::Energy;
+    use flippy::mc::{McParams, Updater};
+    let mut m = flippy::geometry::Membrane::new(flippy::mesh::periodic_patch(n, n, a).unwrap());
+    let flippy::mesh::Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
+        unreachable!("periodic_patch has a box")
+    };
+    let energy = Energy {
+        kappa: Some(kappa),
+        ..Energy::default()
+    };
+    let params = McParams {
+        step,
+        l_max: env("L_MAX", 1.7),
+        seed: env("SEED", seed),
+        ..McParams::default()
+    };
+    let mut mc = Updater::new(&m, energy, params).unwrap();
+    for _ in 0..equil {
+        mc.sweep(&mut m).unwrap();
+    }
+    (m, mc, lx, ly)
+}
+
 /// Add one snapshot of a periodic patch's height spectrum to per-bin series
 /// of κq⁴·lx·ly·|h_q|²/kT at kT = 1 (1 = the continuum at `kappa`), bin `b`
 /// holding the modes with `bin_of(q) == b`; each series gets the mean over
