@@ -408,8 +408,8 @@ pub fn fit_kappa_sigma(
             };
             let k2 = wavenumber.squared(q);
             FitRow {
-                q4: k2 * k2,
-                q2: k2,
+                k4: k2 * k2,
+                k2,
                 y: kT / (area * p),
                 rel,
             }
@@ -437,7 +437,7 @@ pub fn fit_kappa_sigma(
     }
     let chi2: f64 = rows
         .iter()
-        .map(|r| ((r.y - kappa * r.q4 - sigma * r.q2) / r.sigma_y(Some((kappa, sigma)))).powi(2))
+        .map(|r| ((r.y - kappa * r.k4 - sigma * r.k2) / r.sigma_y(Some((kappa, sigma)))).powi(2))
         .sum();
     Fit {
         kappa,
@@ -453,10 +453,10 @@ pub fn fit_kappa_sigma(
     }
 }
 
-/// One bin in the linear fit `y = κ q⁴ + σ q²`.
+/// One bin in the linear fit `y = κ k⁴ + σ k²` (k² the fit's [`Wavenumber`] at the bin's q).
 struct FitRow {
-    q4: f64,
-    q2: f64,
+    k4: f64,
+    k2: f64,
     y: f64,
     /// Relative error of `y` (equal to that of `⟨|h_q|²⟩`).
     rel: f64,
@@ -466,7 +466,7 @@ impl FitRow {
     /// Absolute error of `y`, scaled from the model value when one is given (and
     /// positive), otherwise from the data.
     fn sigma_y(&self, model: Option<(f64, f64)>) -> f64 {
-        match model.map(|(k, s)| k * self.q4 + s * self.q2) {
+        match model.map(|(k, s)| k * self.k4 + s * self.k2) {
             Some(m) if m > 0.0 => m * self.rel,
             _ => self.y * self.rel,
         }
@@ -478,11 +478,11 @@ fn solve_weighted(rows: &[FitRow], model: Option<(f64, f64)>) -> (f64, f64, f64,
     let (mut saa, mut sab, mut sbb, mut say, mut sby) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for r in rows {
         let w = 1.0 / r.sigma_y(model).powi(2);
-        saa += w * r.q4 * r.q4;
-        sab += w * r.q4 * r.q2;
-        sbb += w * r.q2 * r.q2;
-        say += w * r.q4 * r.y;
-        sby += w * r.q2 * r.y;
+        saa += w * r.k4 * r.k4;
+        sab += w * r.k4 * r.k2;
+        sbb += w * r.k2 * r.k2;
+        say += w * r.k4 * r.y;
+        sby += w * r.k2 * r.y;
     }
     let det = saa * sbb - sab * sab;
     let kappa = (sbb * say - sab * sby) / det;
