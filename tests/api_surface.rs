@@ -14,14 +14,14 @@ use std::path::PathBuf;
 
 struct Host {
     host: ScriptHost,
-    dir: PathBuf,
+    dir: common::Scratch,
 }
 
 impl Host {
     fn new(name: &str) -> Host {
         let dir = common::scratch_dir("api-surface", name);
         let host = ScriptHost::new(RunOptions {
-            out_dir: dir.clone(),
+            out_dir: dir.to_path_buf(),
             quiet: true,
             ..RunOptions::default()
         });
@@ -47,12 +47,6 @@ impl Host {
 
     fn file(&self, name: &str) -> Vec<u8> {
         std::fs::read(self.dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
-    }
-}
-
-impl Drop for Host {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
 
@@ -696,7 +690,7 @@ fn run_records_every_interval_and_traces_round_trip() {
         .unwrap()
         .contains("<svg"));
     assert_eq!(&h.file("trace.png")[..4], b"\x89PNG");
-    assert_eq!(PathBuf::from(s(&m, "out")), h.dir);
+    assert_eq!(PathBuf::from(s(&m, "out")), h.dir.path());
 }
 
 #[test]

@@ -611,6 +611,8 @@ fn run_case(c: &Case) -> Result<(), String> {
     }
     if problems.is_empty() {
         let _ = std::fs::remove_dir_all(&dir);
+        // The shared parent goes with the last case (fails while others remain).
+        let _ = std::fs::remove_dir(dir.parent().unwrap());
         Ok(())
     } else {
         Err(format!(

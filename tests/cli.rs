@@ -3,12 +3,11 @@
 
 mod common;
 
-use common::{flippy, run_quiet, scratch_dir, write_script};
+use common::{flippy, run_quiet, scratch_dir, write_script, Scratch};
 use std::io::Write;
-use std::path::PathBuf;
 use std::process::Stdio;
 
-fn tmp(name: &str) -> PathBuf {
+fn tmp(name: &str) -> Scratch {
     scratch_dir("cli", name)
 }
 

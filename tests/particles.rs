@@ -9,8 +9,7 @@ use flippy::mc::{McParams, Updater};
 use flippy::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
 mod common;
 
-use common::{resume_round_trip, run_quiet as run, scratch_dir, write_script};
-use std::path::PathBuf;
+use common::{resume_round_trip, run_quiet as run, scratch_dir, write_script, Scratch};
 
 #[test]
 fn no_node_enters_a_core_and_a_mobile_particle_keeps_contact() {
@@ -89,7 +88,7 @@ fn a_node_inside_a_core_at_the_start_is_an_error_naming_it() {
     );
 }
 
-fn tmp(name: &str) -> PathBuf {
+fn tmp(name: &str) -> Scratch {
     scratch_dir("particles", name)
 }
 

@@ -4,12 +4,14 @@
 
 mod common;
 
-use common::{resume_round_trip, run_command, run_quiet as run, scratch_dir, write_script};
+use common::{
+    resume_round_trip, run_command, run_quiet as run, scratch_dir, write_script, Scratch,
+};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-fn tmp(name: &str) -> PathBuf {
+fn tmp(name: &str) -> Scratch {
     scratch_dir("resume", name)
 }
 

@@ -130,7 +130,7 @@ fn nested_errors_report_the_innermost_line_and_reason() {
     assert!(msg.contains("error: stopped by the test"), "{msg}");
 }
 
-fn dir(name: &str) -> PathBuf {
+fn dir(name: &str) -> common::Scratch {
     common::scratch_dir("run-options", name)
 }
 

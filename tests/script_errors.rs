@@ -6,7 +6,6 @@
 mod common;
 
 use flippy::script::{RunOptions, ScriptHost};
-use std::path::PathBuf;
 
 /// A 42-node icosphere whose shortest bond is 1.1.
 const M: &str = "let m = icosphere(1, icosphere_radius(1, 1.1));\n";
@@ -14,7 +13,7 @@ const M: &str = "let m = icosphere(1, icosphere_radius(1, 1.1));\n";
 const MC: &str = "let m = icosphere(1, icosphere_radius(1, 1.1));\n\
                   let mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6 });\n";
 
-fn out_dir(name: &str) -> PathBuf {
+fn out_dir(name: &str) -> common::Scratch {
     common::scratch_dir("script-errors", name)
 }
 
@@ -22,13 +21,12 @@ fn out_dir(name: &str) -> PathBuf {
 fn error_of(name: &str, prefix: &str, body: &str) -> Result<String, String> {
     let dir = out_dir(name);
     let host = ScriptHost::new(RunOptions {
-        out_dir: dir.clone(),
+        out_dir: dir.to_path_buf(),
         quiet: true,
         ..RunOptions::default()
     });
     let src = format!("{prefix}{body}\n");
     let r = host.run_source("case.rhai", &src, &mut rhai::Scope::new());
-    let _ = std::fs::remove_dir_all(&dir);
     match r {
         Ok(()) => Err(format!("{name}: the script ran without an error:\n{src}")),
         Err(e) => Ok(e),

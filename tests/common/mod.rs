@@ -15,13 +15,50 @@ pub fn flippy() -> Command {
     Command::new(env!("CARGO_BIN_EXE_flippy"))
 }
 
+/// A scratch directory that is removed when the test ends, except after a
+/// failure (a panicking thread), so that what the failed run wrote can be
+/// read; its path is then printed.
+#[derive(Debug)]
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    /// The directory's path.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("scratch directory kept: {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
 /// An empty directory `flippy-{suite}-{pid}-{name}` under the system's
-/// temporary directory (emptied if a previous run left it).
-pub fn scratch_dir(suite: &str, name: &str) -> PathBuf {
+/// temporary directory (emptied if a previous run left it), removed again
+/// when the returned guard is dropped.
+pub fn scratch_dir(suite: &str, name: &str) -> Scratch {
     let d = std::env::temp_dir().join(format!("flippy-{suite}-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
-    d
+    Scratch(d)
 }
 
 /// Write `text` to `dir/name` and return the path.
