@@ -394,6 +394,46 @@ struct Eval {
     grad_closure: Vec<f64>,
 }
 
+impl Eval {
+    /// The values (no gradients) from the integrals at unit contour length that
+    /// both models compute: `iw` = W/π, `ia` = A/(2π), `iv` = V/π.
+    fn from_integrals(iw: f64, ia: f64, iv: f64, closure: f64) -> Self {
+        Eval {
+            e: iw / 8.0,
+            v: 3.0 * iv / (2f64.sqrt() * ia.powf(1.5)),
+            closure,
+            area: 2.0 * PI * ia,
+            volume: PI * iv,
+            grad_e: Vec::new(),
+            grad_v: Vec::new(),
+            grad_closure: Vec::new(),
+        }
+    }
+
+    /// `self` with its gradients; that of the reduced volume v ∝ I_V / I_A^{3/2}
+    /// follows from those of the two integrals: ∇v = v (∇I_V / I_V − 3/2 ∇I_A / I_A).
+    fn with_gradients(
+        self,
+        (ia, grad_ia): (f64, &[f64]),
+        (iv, grad_iv): (f64, &[f64]),
+        grad_e: Vec<f64>,
+        grad_closure: Vec<f64>,
+    ) -> Self {
+        let v = self.v;
+        let grad_v = grad_iv
+            .iter()
+            .zip(grad_ia)
+            .map(|(gv, ga)| v * (gv / iv - 1.5 * ga / ia))
+            .collect();
+        Eval {
+            grad_e,
+            grad_v,
+            grad_closure,
+            ..self
+        }
+    }
+}
+
 /// A finite-dimensional description of the contour's tangent angle.
 trait Model {
     fn dim(&self) -> usize;
@@ -775,19 +815,9 @@ impl Model for SineModel {
             iv += self.w[i] * r[i] * r[i] * sn[i];
             iw += self.w[i] * q * q / r[i];
         }
-        let e = iw / 8.0;
-        let v = 3.0 * iv / (2f64.sqrt() * ia.powf(1.5));
+        let values = Eval::from_integrals(iw, ia, iv, closure);
         if !gradients {
-            return Some(Eval {
-                e,
-                v,
-                closure,
-                area: 2.0 * PI * ia,
-                volume: PI * iv,
-                grad_e: Vec::new(),
-                grad_v: Vec::new(),
-                grad_closure: Vec::new(),
-            });
+            return Some(values);
         }
         // Each integral is Σ w_i f(ψ'_i, sin ψ_i, r_i); the r-dependence is pulled back to
         // the nodes' ψ by the adjoint of the cumulative integration.
@@ -816,23 +846,9 @@ impl Model for SineModel {
         let fsn_v: Vec<f64> = r.iter().map(|r| r * r).collect();
         let fr_v: Vec<f64> = (0..n).map(|i| 2.0 * r[i] * sn[i]).collect();
         let grad_iv = grad_of(&zeros, &fsn_v, &fr_v);
-        let grad_v = grad_iv
-            .iter()
-            .zip(&grad_ia)
-            .map(|(gv, ga)| v * (gv / iv - 1.5 * ga / ia))
-            .collect();
         let alpha_c: Vec<f64> = (0..n).map(|i| -self.w[i] * sn[i]).collect();
         let grad_closure = self.to_modes(&alpha_c, &zeros);
-        Some(Eval {
-            e,
-            v,
-            closure,
-            area: 2.0 * PI * ia,
-            volume: PI * iv,
-            grad_e,
-            grad_v,
-            grad_closure,
-        })
+        Some(values.with_gradients((ia, &grad_ia), (iv, &grad_iv), grad_e, grad_closure))
     }
 
     fn project(&self, psi: &dyn Fn(f64) -> f64) -> Vec<f64> {
@@ -1012,19 +1028,9 @@ impl Model for PolygonModel {
             gv_r[j] += h * st * (2.0 * r[j] + r[j + 1]) / 3.0;
             gv_r[j + 1] += h * st * (r[j] + 2.0 * r[j + 1]) / 3.0;
         }
-        let e = iw / 8.0;
-        let v = 3.0 * iv / (2f64.sqrt() * ia.powf(1.5));
+        let values = Eval::from_integrals(iw, ia, iv, closure);
         if !gradients {
-            return Some(Eval {
-                e,
-                v,
-                closure,
-                area: 2.0 * PI * ia,
-                volume: PI * iv,
-                grad_e: Vec::new(),
-                grad_v: Vec::new(),
-                grad_closure: Vec::new(),
-            });
+            return Some(values);
         }
         // ∂r_i/∂θ_j = −h sin θ_j ([j < i] − i/N): a suffix sum and one global sum.
         let pull = |local: &[f64], gr: &[f64], scale: f64| -> Vec<f64> {
@@ -1047,22 +1053,8 @@ impl Model for PolygonModel {
             .collect();
         let grad_ia = self.fold(pull(&vec![0.0; n], &ga_r, 1.0));
         let grad_iv = self.fold(pull(&gv_local, &gv_r, 1.0));
-        let grad_v = grad_iv
-            .iter()
-            .zip(&grad_ia)
-            .map(|(gv, ga)| v * (gv / iv - 1.5 * ga / ia))
-            .collect();
         let grad_closure = self.fold(theta.iter().map(|t| -h * t.sin()).collect());
-        Some(Eval {
-            e,
-            v,
-            closure,
-            area: 2.0 * PI * ia,
-            volume: PI * iv,
-            grad_e,
-            grad_v,
-            grad_closure,
-        })
+        Some(values.with_gradients((ia, &grad_ia), (iv, &grad_iv), grad_e, grad_closure))
     }
 
     fn project(&self, psi: &dyn Fn(f64) -> f64) -> Vec<f64> {
