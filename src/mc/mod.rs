@@ -787,12 +787,17 @@ impl Updater {
             return Err(format!("nodes {i} and {j} are not bonded"));
         }
         let (o, _) = self.try_flip(m, i, j, FlipMode::UniformEdge, u)?;
+        Ok(self.single_flip_done(m, o))
+    }
+
+    /// Book-keeping after a flip attempted on its own (not in a sweep).
+    fn single_flip_done(&mut self, m: &Membrane, o: Outcome) -> Outcome {
         self.stats.flips.record(o);
         // A flip moves no node, so the cell list stays valid; only the edge
         // list is out of date, and it is rebuilt lazily before its next use.
         self.edges_stale |= o == Outcome::Accepted;
         self.synced = m.generation();
-        Ok(o)
+        o
     }
 
     /// Attempt to flip a random bond of node `i` (the C++ flippy's
@@ -810,14 +815,9 @@ impl Updater {
     ) -> Result<Outcome, String> {
         self.check_node(m, i)?;
         self.sync(m);
-        let v = m.mesh().valence(i);
-        let j = m.mesh().ring(i)[self.rng.gen_range(0..v)] as usize;
+        let j = self.random_neighbour(m, i);
         let (o, _) = self.try_flip(m, i, j, FlipMode::CppUncorrected, u)?;
-        self.stats.flips.record(o);
-        // As in `flip_edge_with`: only the edge list goes stale.
-        self.edges_stale |= o == Outcome::Accepted;
-        self.synced = m.generation();
-        Ok(o)
+        Ok(self.single_flip_done(m, o))
     }
 
     /// One move sweep: one attempt per mobile node, in a freshly shuffled order.
@@ -828,22 +828,52 @@ impl Updater {
     /// [`Updater::move_sweep`] with a borrowed user energy.
     pub fn move_sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
         self.sync(m);
+        self.shuffle_order((0..m.n_nodes() as u32).filter(|&i| !m.mesh().is_frame(i as usize)));
+        self.visit_order(m, |s, m, i| {
+            let d = s.displacement();
+            s.try_move(m, i, d, u).map(drop)
+        })?;
+        self.end_sweep(m, u);
+        Ok(())
+    }
+
+    /// `nodes` in a freshly shuffled order, as `self.order`: the visits of a sweep.
+    fn shuffle_order(&mut self, nodes: impl Iterator<Item = u32>) {
         self.order.clear();
-        self.order
-            .extend((0..m.n_nodes() as u32).filter(|&i| !m.mesh().is_frame(i as usize)));
+        self.order.extend(nodes);
         shuffle(&mut self.order, &mut self.rng);
+    }
+
+    /// Run `visit` on each node of `self.order` in turn.
+    #[inline]
+    fn visit_order(
+        &mut self,
+        m: &mut Membrane,
+        mut visit: impl FnMut(&mut Self, &mut Membrane, usize) -> Result<(), String>,
+    ) -> Result<(), String> {
         for k in 0..self.order.len() {
             let i = self.order[k] as usize;
-            // The next node's ring and position load while this one moves.
+            // The next node's ring and position load while this one is updated.
             if let Some(&next) = self.order.get(k + 1) {
                 m.prefetch_node(next as usize);
             }
-            let d = self.displacement();
-            self.try_move(m, i, d, u)?;
+            visit(self, m, i)?;
         }
+        Ok(())
+    }
+
+    /// A uniformly drawn bond partner of node `i`.
+    #[inline]
+    fn random_neighbour(&mut self, m: &Membrane, i: usize) -> usize {
+        let v = m.mesh().valence(i);
+        m.mesh().ring(i)[self.rng.gen_range(0..v)] as usize
+    }
+
+    /// The end of a sweep: the global quantities re-summed, the membrane's
+    /// state marked as the one the caches describe.
+    fn end_sweep(&mut self, m: &mut Membrane, u: &UserRef) {
         self.resum(m, u);
         self.synced = m.generation();
-        Ok(())
     }
 
     /// One flip sweep in the configured mode: as many attempts as edges
@@ -877,26 +907,19 @@ impl Updater {
                 // Only the number of bonds, which flips keep.
                 for _ in 0..m.mesh().n_edges() {
                     let i = self.rng.gen_range(0..n);
-                    let v = m.mesh().valence(i);
-                    let j = m.mesh().ring(i)[self.rng.gen_range(0..v)] as usize;
+                    let j = self.random_neighbour(m, i);
                     let (o, _) = self.try_flip(m, i, j, FlipMode::RandomNeighbour, u)?;
                     self.stats.flips.record(o);
                 }
             }
             FlipMode::CppUncorrected => {
-                self.order.clear();
-                self.order.extend(0..m.n_nodes() as u32);
-                shuffle(&mut self.order, &mut self.rng);
-                for k in 0..self.order.len() {
-                    let i = self.order[k] as usize;
-                    if let Some(&next) = self.order.get(k + 1) {
-                        m.prefetch_node(next as usize);
-                    }
-                    let v = m.mesh().valence(i);
-                    let j = m.mesh().ring(i)[self.rng.gen_range(0..v)] as usize;
-                    let (o, _) = self.try_flip(m, i, j, FlipMode::CppUncorrected, u)?;
-                    self.stats.flips.record(o);
-                }
+                self.shuffle_order(0..m.n_nodes() as u32);
+                self.visit_order(m, |s, m, i| {
+                    let j = s.random_neighbour(m, i);
+                    let (o, _) = s.try_flip(m, i, j, FlipMode::CppUncorrected, u)?;
+                    s.stats.flips.record(o);
+                    Ok(())
+                })?;
             }
         }
         if self.params.flip_mode != FlipMode::UniformEdge {
@@ -906,8 +929,7 @@ impl Updater {
             // state at a sweep boundary stays reproducible.
             self.edges_stale = true;
         }
-        self.resum(m, u);
-        self.synced = m.generation();
+        self.end_sweep(m, u);
         Ok(())
     }
 
