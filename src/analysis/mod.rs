@@ -12,3 +12,5 @@ pub mod spectrum;
 pub mod spheroid;
 pub mod stability;
 pub mod stats;
+#[cfg(test)]
+mod test_rng;

@@ -727,29 +727,7 @@ pub fn fit_milner_safran(
 mod tests {
     use super::*;
 
-    /// Deterministic uniforms (xorshift64*) and standard normals (Box–Muller).
-    struct Rng {
-        state: u64,
-    }
-
-    impl Rng {
-        fn new(seed: u64) -> Self {
-            Self {
-                state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
-            }
-        }
-        fn uniform(&mut self) -> f64 {
-            self.state ^= self.state >> 12;
-            self.state ^= self.state << 25;
-            self.state ^= self.state >> 27;
-            let r = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
-            ((r >> 11) as f64 + 1.0) / (1u64 << 53) as f64
-        }
-        fn normal(&mut self) -> f64 {
-            let r = (-2.0 * self.uniform().ln()).sqrt();
-            r * (2.0 * PI * self.uniform()).cos()
-        }
-    }
+    use crate::analysis::test_rng::TestRng as Rng;
 
     /// Gauss–Legendre nodes and weights on [−1, 1] (Newton on P_n).
     fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {

@@ -451,35 +451,28 @@ pub fn detect_equilibration(x: &[f64], n_candidates: usize) -> Equilibration {
 mod tests {
     use super::*;
 
-    /// Deterministic standard normals: xorshift64* feeding Box–Muller.
+    use crate::analysis::test_rng::TestRng;
+
+    /// Deterministic standard normals, both of each Box–Muller pair.
     struct Gauss {
-        state: u64,
+        rng: TestRng,
         spare: Option<f64>,
     }
 
     impl Gauss {
         fn new(seed: u64) -> Self {
             Self {
-                state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+                rng: TestRng::new(seed),
                 spare: None,
             }
-        }
-        fn uniform(&mut self) -> f64 {
-            self.state ^= self.state >> 12;
-            self.state ^= self.state << 25;
-            self.state ^= self.state >> 27;
-            let r = self.state.wrapping_mul(0x2545_F491_4F6C_DD1D);
-            // 53 high bits, shifted into (0, 1] so ln() is finite.
-            ((r >> 11) as f64 + 1.0) / (1u64 << 53) as f64
         }
         fn normal(&mut self) -> f64 {
             if let Some(s) = self.spare.take() {
                 return s;
             }
-            let r = (-2.0 * self.uniform().ln()).sqrt();
-            let a = 2.0 * std::f64::consts::PI * self.uniform();
-            self.spare = Some(r * a.sin());
-            r * a.cos()
+            let (c, s) = self.rng.normal_pair();
+            self.spare = Some(s);
+            c
         }
     }
 
