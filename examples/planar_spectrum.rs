@@ -95,20 +95,7 @@ fn main() {
             "periodic patch {}x{} nodes, a={a}, κ={kappa}, {} sweeps",
             run.nx, run.ny, s.sweeps
         );
-        let plot = flippy::io::render::TracePlot {
-            x: &x,
-            series: &series,
-            x_label: "log10 q",
-            title: &title,
-            layout: flippy::io::render::PlotLayout::Shared,
-        };
-        let bytes = if out.ends_with(".png") {
-            plot.png(900, 600).unwrap()
-        } else {
-            plot.svg().unwrap().into_bytes()
-        };
-        flippy::io::atomic::write_atomic(std::path::Path::new(&out), &bytes).unwrap();
-        println!("wrote {out}");
+        write_plot(&x, &series, "log10 q", &title, &out);
         // Ratio to the continuum with the input κ and σ = 0, next to the
         // perfect lattice's static factor (q along x) and the fit.
         let cont = |q: f64| s.helfrich(q, 1.0, kappa, 0.0);
@@ -143,23 +130,10 @@ fn main() {
             ("static discretization, perfect lattice", &lattice),
         ];
         let title = format!("{title}: κq⁴L²<|h_q|²>/kT");
-        let plot = flippy::io::render::TracePlot {
-            x: &xs,
-            series: &series,
-            x_label: "q·a",
-            title: &title,
-            layout: flippy::io::render::PlotLayout::Shared,
-        };
         let out = out
             .replace(".svg", "_ratio.svg")
             .replace(".png", "_ratio.png");
-        let bytes = if out.ends_with(".png") {
-            plot.png(900, 600).unwrap()
-        } else {
-            plot.svg().unwrap().into_bytes()
-        };
-        flippy::io::atomic::write_atomic(std::path::Path::new(&out), &bytes).unwrap();
-        println!("wrote {out}");
+        write_plot(&xs, &series, "q·a", &title, &out);
     }
     for qa_max in [0.4, 0.5, 0.6, 0.8] {
         for (name, k) in [
@@ -173,4 +147,23 @@ fn main() {
             );
         }
     }
+}
+
+/// The series on shared axes, written to `out`: a 900 × 600 PNG if its name
+/// ends in `.png`, else SVG.
+fn write_plot(x: &[f64], series: &[(&str, &[f64])], x_label: &str, title: &str, out: &str) {
+    let plot = flippy::io::render::TracePlot {
+        x,
+        series,
+        x_label,
+        title,
+        layout: flippy::io::render::PlotLayout::Shared,
+    };
+    let bytes = if out.ends_with(".png") {
+        plot.png(900, 600).unwrap()
+    } else {
+        plot.svg().unwrap().into_bytes()
+    };
+    flippy::io::atomic::write_atomic(std::path::Path::new(out), &bytes).unwrap();
+    println!("wrote {out}");
 }
