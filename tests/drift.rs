@@ -12,6 +12,9 @@ use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::time::Instant;
 
+mod common;
+use common::swept;
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
@@ -114,10 +117,7 @@ fn single_updates_no_drift() {
     params.bond_rule = BondRule::Toward;
     params.l_max = 3.4;
     let l_min = params.l_min;
-    let mut mc = Updater::new(&m, scene.energy, params).unwrap();
-    for _ in 0..200 {
-        mc.sweep(&mut m).unwrap();
-    }
+    let mut mc = swept(&mut m, scene.energy, params, 200);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
     let n = m.n_nodes();
     let mut flips = 0;
@@ -157,10 +157,7 @@ fn periodic_patch_no_drift() {
         seed: 4,
         ..McParams::default()
     };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
-    for _ in 0..1000 {
-        mc.sweep(&mut m).unwrap();
-    }
+    let mc = swept(&mut m, energy, params, 1000);
     let s = mc.stats();
     println!(
         "periodic: move acc. {:.3}, flip acc. {:.3}",

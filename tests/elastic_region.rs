@@ -6,10 +6,13 @@
 
 use flippy::energy::{Elastic, Energy, Particle, ParticleAxes};
 use flippy::geometry::{FlipPreview, Membrane, MovePreview};
-use flippy::mc::{McParams, Updater};
+use flippy::mc::McParams;
 use flippy::mesh::{icosphere, icosphere_radius_for_bond, planar_patch, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+
+mod common;
+use common::{displaced, random_flip, swept};
 
 fn vesicle() -> Membrane {
     let r = icosphere_radius_for_bond(4, 1.0);
@@ -55,10 +58,7 @@ fn elastic_region_keeps_its_bonds_while_the_fluid_part_flips() {
         seed: 5,
         ..McParams::default()
     };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
-    for _ in 0..10_000 {
-        mc.sweep(&mut m).unwrap();
-    }
+    let mc = swept(&mut m, energy, params, 10_000);
     let accepted_flips = mc.stats().flips.accepted;
     assert_eq!(
         inner_bonds(&m, &region),
@@ -148,12 +148,7 @@ fn local_delta_e_of_moves_and_flips_equals_the_change_of_the_total() {
         let e0 = energy.total(&m);
         let de = if step % 2 == 0 {
             let old = m.mesh().position(i);
-            let p = old
-                + Vec3::new(
-                    rng.gen_range(-0.2..0.2),
-                    rng.gen_range(-0.2..0.2),
-                    rng.gen_range(-0.2..0.2),
-                );
+            let p = displaced(&mut rng, old, 0.2);
             let dp = energy.position_delta(m.mesh(), i, &old, &p);
             if dp == f64::INFINITY {
                 continue;
@@ -172,16 +167,10 @@ fn local_delta_e_of_moves_and_flips_equals_the_change_of_the_total() {
             moves += 1;
             de
         } else {
-            let ring = m.mesh().ring(i);
-            let j = ring[rng.gen_range(0..ring.len())] as usize;
-            let Some(t) = m.mesh().flip_topology(i, j) else {
+            let Some(t) = random_flip(&m, &mut rng, i) else {
                 continue;
             };
-            if m.mesh().bonded(t.k, t.l)
-                || m.mesh().valence(i) <= 4
-                || m.mesh().valence(j) <= 4
-                || !energy.flip_allowed(&t)
-            {
+            if !energy.flip_allowed(&t) {
                 continue;
             }
             m.preview_flip(t, &mut fp);

@@ -5,10 +5,13 @@
 
 use flippy::energy::{Energy, LineTension};
 use flippy::geometry::{FlipPreview, Membrane};
-use flippy::mc::{McParams, Updater};
-use flippy::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
+use flippy::mc::McParams;
+use flippy::mesh::{icosphere, icosphere_radius_for_bond};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+
+mod common;
+use common::{displaced, random_flip, swept};
 
 fn vesicle(n: usize) -> Membrane {
     let r = icosphere_radius_for_bond(n, 1.15);
@@ -40,25 +43,15 @@ fn local_delta_e_of_moves_and_flips_equals_the_change_of_tau_l() {
         let e0 = line.energy(m.mesh());
         let de = if step % 2 == 0 {
             let old = m.mesh().position(i);
-            let p = old
-                + Vec3::new(
-                    rng.gen_range(-0.2..0.2),
-                    rng.gen_range(-0.2..0.2),
-                    rng.gen_range(-0.2..0.2),
-                );
+            let p = displaced(&mut rng, old, 0.2);
             let de = energy.position_delta(m.mesh(), i, &old, &p);
             m.set_position(i, p);
             moves += 1;
             de
         } else {
-            let ring = m.mesh().ring(i);
-            let j = ring[rng.gen_range(0..ring.len())] as usize;
-            let Some(t) = m.mesh().flip_topology(i, j) else {
+            let Some(t) = random_flip(&m, &mut rng, i) else {
                 continue;
             };
-            if m.mesh().bonded(t.k, t.l) || m.mesh().valence(i) <= 4 || m.mesh().valence(j) <= 4 {
-                continue;
-            }
             let de = energy.flip_position_delta(m.mesh(), &t);
             m.preview_flip(t, &mut fp);
             m.commit_flip(&fp);
@@ -126,10 +119,7 @@ fn boundary_growth(tau: f64, sweeps: usize) -> f64 {
         seed: 4,
         ..McParams::default()
     };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
-    for _ in 0..sweeps {
-        mc.sweep(&mut m).unwrap();
-    }
+    swept(&mut m, energy, params, sweeps);
     line.length(m.mesh()) / l0
 }
 

@@ -14,8 +14,11 @@ use flippy::analysis::planar_run::{HeightWeights, PlanarRun};
 use flippy::analysis::spectrum::Wavenumber;
 use flippy::energy::{bending_energy, BendingScheme, Energy};
 use flippy::geometry::Membrane;
-use flippy::mc::{McParams, Updater};
+use flippy::mc::McParams;
 use flippy::mesh::{periodic_patch, Boundary, Vec3};
+
+mod common;
+use common::swept;
 
 fn env<T: std::str::FromStr>(key: &str, default: T) -> T {
     std::env::var(key)
@@ -144,10 +147,7 @@ fn static_apparent_kappa_of_each_scheme_on_a_flat_patch() {
         seed: 3,
         ..McParams::default()
     };
-    let mut mc = Updater::new(&m, energy, params).unwrap();
-    for _ in 0..300 {
-        mc.sweep(&mut m).unwrap();
-    }
+    swept(&mut m, energy, params, 300);
     for s in [
         BendingScheme::Meyer,
         BendingScheme::Barycentric,

@@ -1,12 +1,20 @@
 //! Set-up shared by the integration tests: a fresh scratch directory per
 //! test, `flippy run` of a script file, the checkpoint round trip
 //! (periodic checkpoints, a resume from the first, the same output files),
-//! and the blocked mean of a correlated series the sampling tests compare.
+//! the blocked mean of a correlated series the sampling tests compare, runs
+//! of full sweeps, and the random trial moves and flips of the tests that
+//! check local energy changes against the totals.
 //!
 //! Each test file declares `mod common;` and uses the part it needs, so the
 //! rest is dead code in that file's crate.
 #![allow(dead_code)]
 
+use flippy::energy::Energy;
+use flippy::geometry::Membrane;
+use flippy::io::checkpoint::Checkpoint;
+use flippy::mc::{McParams, Updater};
+use flippy::mesh::{FlipTopology, Vec3};
+use rand::Rng;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -157,4 +165,55 @@ pub fn blocked_mean(x: &[f64]) -> (f64, f64) {
         v = v.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
     }
     (mean, best)
+}
+
+/// `n` full sweeps of `m` by `mc`.
+pub fn run_sweeps(mc: &mut Updater, m: &mut Membrane, n: usize) {
+    for _ in 0..n {
+        mc.sweep(m).unwrap();
+    }
+}
+
+/// An updater of `m` with `energy` and `params`, after `n` full sweeps.
+pub fn swept(m: &mut Membrane, energy: Energy, params: McParams, n: usize) -> Updater {
+    let mut mc = Updater::new(m, energy, params).unwrap();
+    run_sweeps(&mut mc, m, n);
+    mc
+}
+
+/// The checkpoint of `m` after `n` sweeps with `energy` and `params`, with
+/// the extra fields of a run that has recorded nothing yet.
+pub fn checkpoint_after(
+    m: &mut Membrane,
+    energy: &Energy,
+    params: McParams,
+    n: usize,
+) -> Checkpoint {
+    let mc = swept(m, energy.clone(), params, n);
+    let extra =
+        serde_json::json!({ "trace": [], "last_counts": [0, 0, 0, 0], "user_energy": null });
+    Checkpoint::capture(m, energy, mc.state(), extra)
+}
+
+/// `old` displaced by a uniform vector in the cube [−h, h)³ (x, y, z drawn
+/// in that order).
+pub fn displaced(rng: &mut impl Rng, old: Vec3, h: f64) -> Vec3 {
+    old + Vec3::new(
+        rng.gen_range(-h..h),
+        rng.gen_range(-h..h),
+        rng.gen_range(-h..h),
+    )
+}
+
+/// The flip of a uniformly drawn bond of node `i`, unless it is impossible
+/// (the opposite nodes already bonded) or would leave an end with fewer than
+/// four bonds.
+pub fn random_flip(m: &Membrane, rng: &mut impl Rng, i: usize) -> Option<FlipTopology> {
+    let ring = m.mesh().ring(i);
+    let j = ring[rng.gen_range(0..ring.len())] as usize;
+    let t = m.mesh().flip_topology(i, j)?;
+    if m.mesh().bonded(t.k, t.l) || m.mesh().valence(i) <= 4 || m.mesh().valence(j) <= 4 {
+        return None;
+    }
+    Some(t)
 }
