@@ -6,7 +6,10 @@ use flippy::cli::bench::demo_scene;
 use flippy::energy::Energy;
 use flippy::geometry::{Membrane, Totals};
 use flippy::mc::{FlipMode, McParams, Updater, UpdaterState};
-use flippy::mesh::{periodic_patch, planar_patch, Mesh, Vec3};
+use flippy::mesh::{periodic_patch, planar_patch, Boundary, Mesh, Vec3};
+
+mod common;
+use common::{run_sweeps, swept};
 
 /// Positions (as bits), rings and totals (as bits) of a membrane.
 fn fingerprint(m: &Membrane) -> (Vec<[u64; 3]>, Vec<Vec<u32>>, [u64; 4]) {
@@ -36,6 +39,38 @@ struct Checkpoint {
     updater: UpdaterState,
 }
 
+impl Checkpoint {
+    /// What a checkpoint of `m` and its updater `mc` holds.
+    fn capture(m: &Membrane, mc: &Updater) -> Self {
+        let mesh = m.mesh();
+        Checkpoint {
+            positions: mesh.positions().iter().map(|p| [p.x, p.y, p.z]).collect(),
+            rings: (0..mesh.n_nodes()).map(|i| mesh.ring(i).to_vec()).collect(),
+            totals: *m.totals(),
+            updater: mc.state(),
+        }
+    }
+
+    /// The membrane rebuilt from positions and rings (with the `frame` flags
+    /// and `boundary` of the original mesh) with its kept totals restored, and
+    /// the updater state to restore.
+    fn rebuild(self, frame: Vec<bool>, boundary: Boundary) -> (Membrane, UpdaterState) {
+        let mesh = Mesh::from_rings(
+            self.positions
+                .iter()
+                .map(|p| Vec3::new(p[0], p[1], p[2]))
+                .collect(),
+            self.rings,
+            frame,
+            boundary,
+        )
+        .unwrap();
+        let mut m = Membrane::new(mesh);
+        m.restore_totals(self.totals);
+        (m, self.updater)
+    }
+}
+
 fn run(seed: u64, mode: Option<FlipMode>, sweeps: usize) -> (Membrane, Updater) {
     let scene = demo_scene(3, seed).unwrap();
     let mut m = scene.membrane;
@@ -43,10 +78,7 @@ fn run(seed: u64, mode: Option<FlipMode>, sweeps: usize) -> (Membrane, Updater) 
     if let Some(mode) = mode {
         params.flip_mode = mode;
     }
-    let mut mc = Updater::new(&m, scene.energy, params).unwrap();
-    for _ in 0..sweeps {
-        mc.sweep(&mut m).unwrap();
-    }
+    let mc = swept(&mut m, scene.energy, params, sweeps);
     (m, mc)
 }
 
@@ -74,36 +106,16 @@ fn checkpoint_resume_is_bit_identical() {
     ] {
         let (reference, ref_mc) = run(7, Some(mode), 1000);
         let (half, half_mc) = run(7, Some(mode), 500);
-        let mesh = half.mesh();
-        let ckpt = Checkpoint {
-            positions: mesh.positions().iter().map(|p| [p.x, p.y, p.z]).collect(),
-            rings: (0..mesh.n_nodes()).map(|i| mesh.ring(i).to_vec()).collect(),
-            totals: *half.totals(),
-            updater: half_mc.state(),
-        };
-        let json = serde_json::to_string(&ckpt).unwrap();
+        let json = serde_json::to_string(&Checkpoint::capture(&half, &half_mc)).unwrap();
         drop((half, half_mc));
         let ckpt: Checkpoint = serde_json::from_str(&json).unwrap();
         let n = ckpt.positions.len();
-        let mesh = Mesh::from_rings(
-            ckpt.positions
-                .iter()
-                .map(|p| Vec3::new(p[0], p[1], p[2]))
-                .collect(),
-            ckpt.rings,
-            vec![false; n],
-            flippy::mesh::Boundary::Closed,
-        )
-        .unwrap();
-        let mut m = Membrane::new(mesh);
-        m.restore_totals(ckpt.totals);
+        let (mut m, state) = ckpt.rebuild(vec![false; n], Boundary::Closed);
         let scene = demo_scene(3, 0).unwrap();
         let mut mc = Updater::new(&m, scene.energy, scene.params).unwrap();
-        mc.restore(&m, ckpt.updater).unwrap();
+        mc.restore(&m, state).unwrap();
         assert_eq!(mc.sweeps(), 500);
-        for _ in 0..500 {
-            mc.sweep(&mut m).unwrap();
-        }
+        run_sweeps(&mut mc, &mut m, 500);
         assert!(
             fingerprint(&m) == fingerprint(&reference),
             "{mode:?}: resumed run differs from the uninterrupted one"
@@ -139,42 +151,18 @@ fn checkpoint_resume_patches_is_bit_identical() {
         ("periodic", periodic_patch(10, 10, 1.15).unwrap()),
         ("framed", planar_patch(10, 10, 1.15).unwrap()),
     ] {
-        let run = |m: &mut Membrane, mc: &mut Updater, sweeps: usize| {
-            for _ in 0..sweeps {
-                mc.sweep(m).unwrap();
-            }
-        };
         let mut reference = Membrane::new(mesh.clone());
-        let mut ref_mc = Updater::new(&reference, energy.clone(), params.clone()).unwrap();
-        run(&mut reference, &mut ref_mc, 1000);
+        let ref_mc = swept(&mut reference, energy.clone(), params.clone(), 1000);
         let mut half = Membrane::new(mesh.clone());
-        let mut half_mc = Updater::new(&half, energy.clone(), params.clone()).unwrap();
-        run(&mut half, &mut half_mc, 500);
+        let half_mc = swept(&mut half, energy.clone(), params.clone(), 500);
         let hm = half.mesh();
-        let ckpt = Checkpoint {
-            positions: hm.positions().iter().map(|p| [p.x, p.y, p.z]).collect(),
-            rings: (0..hm.n_nodes()).map(|i| hm.ring(i).to_vec()).collect(),
-            totals: *half.totals(),
-            updater: half_mc.state(),
-        };
         let frame = (0..hm.n_nodes()).map(|i| hm.is_frame(i)).collect();
-        let ckpt: Checkpoint =
-            serde_json::from_str(&serde_json::to_string(&ckpt).unwrap()).unwrap();
-        let rebuilt = Mesh::from_rings(
-            ckpt.positions
-                .iter()
-                .map(|p| Vec3::new(p[0], p[1], p[2]))
-                .collect(),
-            ckpt.rings,
-            frame,
-            mesh.boundary(),
-        )
-        .unwrap();
-        let mut m = Membrane::new(rebuilt);
-        m.restore_totals(ckpt.totals);
+        let json = serde_json::to_string(&Checkpoint::capture(&half, &half_mc)).unwrap();
+        let ckpt: Checkpoint = serde_json::from_str(&json).unwrap();
+        let (mut m, state) = ckpt.rebuild(frame, mesh.boundary());
         let mut mc = Updater::new(&m, energy.clone(), params.clone()).unwrap();
-        mc.restore(&m, ckpt.updater).unwrap();
-        run(&mut m, &mut mc, 500);
+        mc.restore(&m, state).unwrap();
+        run_sweeps(&mut mc, &mut m, 500);
         let (a, b) = (fingerprint(&m), fingerprint(&reference));
         let moved = a.0.iter().zip(&b.0).filter(|(x, y)| x != y).count();
         println!(
