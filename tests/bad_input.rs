@@ -20,12 +20,15 @@ use flippy::energy::Energy;
 use flippy::geometry::Membrane;
 use flippy::io::checkpoint::{membrane_to_egg, Checkpoint};
 use flippy::io::egg::egg_to_json;
-use flippy::mc::{McParams, Updater};
+use flippy::mc::McParams;
 use flippy::mesh::{icosphere, icosphere_radius_for_bond};
 use flippy::script::{RunOptions, ScriptHost};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod common;
+use common::checkpoint_after;
 
 /// Exit code of a script that fails (syntax or runtime error).
 const SCRIPT_ERROR: i32 = 1;
@@ -174,13 +177,7 @@ fn checkpoint() -> Value {
         seed: 3,
         ..McParams::default()
     };
-    let mut upd = Updater::new(&m, energy.clone(), params).unwrap();
-    for _ in 0..4 {
-        upd.sweep(&mut m).unwrap();
-    }
-    let extra = json!({ "trace": [], "last_counts": [0, 0, 0, 0], "user_energy": null });
-    let ck = Checkpoint::capture(&m, &energy, upd.state(), extra);
-    serde_json::to_value(&ck).unwrap()
+    serde_json::to_value(checkpoint_after(&mut m, &energy, params, 4)).unwrap()
 }
 
 fn ck_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {

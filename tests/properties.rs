@@ -28,7 +28,9 @@ use flippy::mesh::{
 use flippy::spatial::min_nonbonded_distance;
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
-use serde_json::json;
+
+mod common;
+use common::checkpoint_after;
 
 /// `cases` random cases from a fixed seed: every run (and CI) tests the same
 /// cases; failures found are also kept in `properties.proptest-regressions`.
@@ -360,12 +362,7 @@ fn valid_checkpoint() -> String {
         seed: 5,
         ..McParams::default()
     };
-    let mut upd = Updater::new(&m, energy.clone(), params).unwrap();
-    for _ in 0..3 {
-        upd.sweep(&mut m).unwrap();
-    }
-    let extra = json!({ "trace": [], "last_counts": [0, 0, 0, 0], "user_energy": null });
-    serde_json::to_string(&Checkpoint::capture(&m, &energy, upd.state(), extra)).unwrap()
+    serde_json::to_string(&checkpoint_after(&mut m, &energy, params, 3)).unwrap()
 }
 
 /// One kind of damage; positions are fractions of the current length.
