@@ -424,11 +424,8 @@ impl Updater {
             if !self.metropolis(de, 1.0) {
                 return Ok(Outcome::Metropolis);
             }
-            if self.hard_core_violated(m, i, &p) {
-                return Ok(Outcome::HardCore);
-            }
-            if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, &p) {
-                return Ok(Outcome::SelfIntersection);
+            if let Some(o) = self.move_collides(m, i, &p) {
+                return Ok(o);
             }
             m.light_commit_move(i, p, &d);
         } else if u.is_none() {
@@ -450,13 +447,8 @@ impl Updater {
             if !self.metropolis(de, 1.0) {
                 return Ok(Outcome::Metropolis);
             }
-            // The hard core is a hard constraint, so testing it after the
-            // (cheaper on average) Metropolis test is exact and saves time.
-            if self.hard_core_violated(m, i, &p) {
-                return Ok(Outcome::HardCore);
-            }
-            if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, &p) {
-                return Ok(Outcome::SelfIntersection);
+            if let Some(o) = self.move_collides(m, i, &p) {
+                return Ok(o);
             }
             m.commit_move(&self.move_preview);
         } else {
@@ -481,12 +473,8 @@ impl Updater {
             let ok = self.metropolis(de, 1.0);
             let out = if !ok {
                 Outcome::Metropolis
-            } else if self.hard_core_violated(m, i, &p) {
-                Outcome::HardCore
-            } else if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, &p) {
-                Outcome::SelfIntersection
             } else {
-                Outcome::Accepted
+                self.move_collides(m, i, &p).unwrap_or(Outcome::Accepted)
             };
             if out != Outcome::Accepted {
                 m.revert(&undo);
@@ -500,6 +488,20 @@ impl Updater {
             c.update(m.mesh(), i);
         }
         Ok(Outcome::Accepted)
+    }
+
+    /// The hard constraints on node `i` at `p`: the hard core, then strict
+    /// self-avoidance. Being hard, they are exact when tested after the
+    /// (cheaper on average) Metropolis test, which saves time.
+    #[inline]
+    fn move_collides(&mut self, m: &Membrane, i: usize, p: &Vec3) -> Option<Outcome> {
+        if self.hard_core_violated(m, i, p) {
+            Some(Outcome::HardCore)
+        } else if self.params.strict_self_avoidance && !self.strict_move_clear(m, i, p) {
+            Some(Outcome::SelfIntersection)
+        } else {
+            None
+        }
     }
 
     /// Whether moving node `i` from `old` to `p` takes a bond across l_min or
