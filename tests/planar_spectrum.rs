@@ -59,10 +59,12 @@ fn run(kappa: f64, scheme: BendingScheme) -> PlanarRun {
 /// (σ = −0.28 ± 0.05, χ²/dof 0.69, 8 bins with q·a < 0.8), 7 % low: the test
 /// passes (`SPEC_SEED=6`: 18.93 ± 0.26). Fitted in the continuum's q² the same
 /// bins give 17.06 ± 0.23, the
-/// (q·a)²/8 discretisation bias on top (see `Wavenumber`). Input κ = 10
-/// (`SPEC_KAPPA=10`) gives 8.77 ± 0.12, 12 % low, and FAILS: the remaining
-/// deficit is a kT-scale renormalization of the model (1.2–1.5 kT at both κ),
-/// so the 10 % holds from κ ≈ 15 kT up. The sampler is exact (one node against
+/// (q·a)²/8 discretisation bias on top (see `Wavenumber`). Other inputs
+/// (`SPEC_KAPPA`): 10 → 8.75 ± 0.12 and 15 → 13.33 ± 0.18 FAIL (12.5 % and
+/// 11 % low); 30 → 28.75 ± 0.40 and 40 → 38.74 ± 0.57 pass. The deficit is
+/// 1.35 ± 0.08 kT at every κ (χ² 5.3 for 5 dof about that constant): a
+/// kT-scale renormalization of the model, so the 10 % holds from κ ≈ 17 kT
+/// up. The sampler is exact (one node against
 /// quadrature in tests/metropolis.rs; the whole patch reaches its frozen-lattice
 /// harmonic spectrum as κ/kT grows). Details and figures:
 /// docs/apparent_kappa.md.
