@@ -508,32 +508,57 @@ fn shape_references_match_exact_values() {
 
 #[test]
 fn milner_safran_fit_recovers_its_model() {
-    use flippy::analysis::spectrum::milner_safran_variance;
+    use flippy::analysis::spectrum::{milner_safran_variance, sphere_lattice_spacing, Wavenumber};
     let h = Host::new("ms");
     let (kappa, sigma) = (12.0, 7.0);
-    let means: Vec<f64> = (0..16)
-        .map(|l| {
-            if l < 2 {
-                0.0
-            } else {
-                milner_safran_variance(l, kappa, sigma, 1.0)
-            }
-        })
-        .collect();
-    let mut scope = Scope::new();
-    scope.push("means", array(&means));
-    let m: Map = h.eval("milner_safran_fit(means, 1.0, 2, 15)", &mut scope);
-    close(f(&m, "kappa"), kappa, 1e-3, "fitted κ");
-    assert!(
-        (f(&m, "sigma_bar") - sigma).abs() < 0.05,
-        "fitted σ̄ {}",
-        f(&m, "sigma_bar")
-    );
-    let model = floats(&m["model"]);
-    assert_eq!(model.len(), 16);
-    assert_eq!(&model[..2], &[0.0, 0.0]);
-    for l in 2..16 {
-        close(model[l], means[l], 1e-3, &format!("model at l = {l}"));
+    let lattice = Wavenumber::TriangularLattice {
+        spacing: sphere_lattice_spacing(642),
+    };
+    // The positional form fits in l(l+1); the map form defaults to the
+    // lattice eigenvalue of a mesh with `nodes` nodes.
+    for (w, call) in [
+        (
+            Wavenumber::Continuum,
+            "milner_safran_fit(means, 1.0, 2, 15)",
+        ),
+        (
+            Wavenumber::Continuum,
+            "milner_safran_fit(means, #{ l_hi: 15, wavenumber: \"continuum\" })",
+        ),
+        (
+            lattice,
+            "milner_safran_fit(means, #{ kT: 1.0, l_lo: 2, l_hi: 15, nodes: 642 })",
+        ),
+    ] {
+        let means: Vec<f64> = (0..16)
+            .map(|l| {
+                if l < 2 {
+                    0.0
+                } else {
+                    milner_safran_variance(l, kappa, sigma, 1.0, w)
+                }
+            })
+            .collect();
+        let mut scope = Scope::new();
+        scope.push("means", array(&means));
+        let m: Map = h.eval(call, &mut scope);
+        close(f(&m, "kappa"), kappa, 1e-3, &format!("fitted κ, {call}"));
+        assert!(
+            (f(&m, "sigma_bar") - sigma).abs() < 0.05,
+            "fitted σ̄ {}, {call}",
+            f(&m, "sigma_bar")
+        );
+        let model = floats(&m["model"]);
+        assert_eq!(model.len(), 16);
+        assert_eq!(&model[..2], &[0.0, 0.0]);
+        for l in 2..16 {
+            close(
+                model[l],
+                means[l],
+                1e-3,
+                &format!("model at l = {l}, {call}"),
+            );
+        }
     }
 }
 
@@ -838,6 +863,7 @@ fn pictures_and_tables_are_written() {
          save_csv(\"t.csv\", [\"l\", \"value\"], [[2, 0.5], [3, 1e-20]]);\n\
          plot_series(\"s.svg\", #{ x: [1, 2, 3], series: #{ a: [1, 4, 9], b: [0.5, 0.25, 0.125] }, x_label: \"n\", title: \"squares\" });\n\
          plot_series(\"s.png\", #{ x: [1, 2], series: #{ a: [1, 4] } });\n\
+         plot_series(\"shared.svg\", #{ x: [1, 2, 3], series: #{ a: [1, 4, 9], b: [1, 2, 3] }, layout: \"shared\" });\n\
          #{}",
     );
     for png in [
@@ -860,6 +886,18 @@ fn pictures_and_tables_are_written() {
     assert!(
         series.contains("squares") && series.contains(">n<"),
         "title and x label"
+    );
+    // Two series: two stacked panels, or one shared set of axes (shorter).
+    let height = |svg: &str| -> f64 {
+        let tail = &svg[svg.find("height=\"").expect("svg height") + 8..];
+        tail[..tail.find('"').unwrap()].parse().unwrap()
+    };
+    let shared = String::from_utf8(h.file("shared.svg")).unwrap();
+    assert!(
+        height(&shared) < height(&series),
+        "shared axes: {} vs panels {}",
+        height(&shared),
+        height(&series)
     );
     let t = CsvTrace::parse(&String::from_utf8(h.file("t.csv")).unwrap()).unwrap();
     assert_eq!(t.columns(), ["l", "value"]);

@@ -625,21 +625,54 @@ pub fn spherical_harmonic_amplitudes(
         .collect()
 }
 
-/// Milner–Safran mode variance `kT / (κ (l−1)(l+2)(l(l+1) + σ̄))` for one `(l, m)`.
-#[allow(non_snake_case)]
-pub fn milner_safran_variance(l: usize, kappa: f64, sigma_bar: f64, kT: f64) -> f64 {
+/// The eigenvalue `L` that stands for `l(l+1)` in the Milner–Safran formula,
+/// in units of 1/R²: `wavenumber.squared(√(l(l+1)))`, with a lattice spacing
+/// given in units of the vesicle radius ([`sphere_lattice_spacing`]).
+///
+/// On a triangulated sphere the Meyer energy of a mode `Y_lm` is set by the
+/// cotangent Laplacian, whose eigenvalue locally is the flat lattice's
+/// `4(1 − J₀(qa))/a²` at `q² = l(l+1)/R²`: the static energy of `Y_lm`
+/// perturbations of an icosphere follows `(L−2)L` with this `L` to 1.6 % for
+/// `l = 6..16`, where `l(l+1)` is off by up to 55 % at 642 nodes
+/// (`lattice_eigenvalue_is_the_meyer_energy_of_a_sphere_mode` below).
+pub fn sphere_mode_eigenvalue(l: usize, wavenumber: Wavenumber) -> f64 {
     let lf = l as f64;
-    kT / (kappa * (lf - 1.0) * (lf + 2.0) * (lf * (lf + 1.0) + sigma_bar))
+    wavenumber.squared((lf * (lf + 1.0)).sqrt())
 }
 
-/// Fits `⟨|u_lm|²⟩ = kT / (κ (l−1)(l+2)(l(l+1) + σ̄))` and returns `(κ, σ̄)`.
+/// Mean bond length, in units of the radius, of a triangulated sphere with
+/// `n_nodes` nodes (each owns √3a²/2 of the area 4πR²): the spacing for
+/// [`Wavenumber::TriangularLattice`] in the vesicle fit.
+pub fn sphere_lattice_spacing(n_nodes: usize) -> f64 {
+    mean_lattice_spacing(4.0 * PI, n_nodes)
+}
+
+/// Milner–Safran mode variance `kT / (κ (L−2)(L + σ̄))` for one `(l, m)`, with
+/// `L` = l(l+1) in the continuum or the lattice's eigenvalue
+/// ([`sphere_mode_eigenvalue`]).
+#[allow(non_snake_case)]
+pub fn milner_safran_variance(
+    l: usize,
+    kappa: f64,
+    sigma_bar: f64,
+    kT: f64,
+    wavenumber: Wavenumber,
+) -> f64 {
+    let big_l = sphere_mode_eigenvalue(l, wavenumber);
+    kT / (kappa * (big_l - 2.0) * (big_l + sigma_bar))
+}
+
+/// Fits `⟨|u_lm|²⟩ = kT / (κ (L−2)(L + σ̄))` and returns `(κ, σ̄)`; `L` is
+/// `l(l+1)` for [`Wavenumber::Continuum`] (Milner & Safran's form) or the
+/// triangulated sphere's eigenvalue ([`sphere_mode_eigenvalue`]), which
+/// removes the mesh's softening of the higher modes.
 ///
 /// `mean_sq_per_l[i]` is the m-averaged (`Σ_m/(2l+1)`) and time-averaged `|u_lm|²`
 /// at `l_values[i]`; only `l_range.0 ≤ l ≤ l_range.1`, `l ≥ 2` and positive values
 /// are used. The objective is the relative squared residual weighted by the number of
 /// modes, `Σ (2l+1) (1 − model_l/data_l)²`, so every decade of the spectrum counts.
 /// For fixed σ̄ the best `1/κ` is closed-form; σ̄ is searched on a logarithmic grid
-/// above its pole `−l_min(l_min+1)` (up to 1e8) and refined by golden section.
+/// above its pole `−L(l_min)` (up to 1e8) and refined by golden section.
 /// Fewer than two usable values give `(NaN, NaN)`.
 ///
 /// # Panics
@@ -650,36 +683,35 @@ pub fn fit_milner_safran(
     mean_sq_per_l: &[f64],
     kT: f64,
     l_range: (usize, usize),
+    wavenumber: Wavenumber,
 ) -> (f64, f64) {
     assert_eq!(
         l_values.len(),
         mean_sq_per_l.len(),
         "fit_milner_safran: one value per l"
     );
+    // (L, ⟨|u|²⟩, weight 2l+1), in increasing l.
     let data: Vec<(f64, f64, f64)> = l_values
         .iter()
         .zip(mean_sq_per_l)
         .filter(|(&l, &v)| l >= 2 && l >= l_range.0 && l <= l_range.1 && v > 0.0)
         .map(|(&l, &v)| {
-            let lf = l as f64;
-            (lf, v, 2.0 * lf + 1.0)
+            (
+                sphere_mode_eigenvalue(l, wavenumber),
+                v,
+                2.0 * l as f64 + 1.0,
+            )
         })
         .collect();
     if data.len() < 2 {
         return (f64::NAN, f64::NAN);
     }
-    let l_min = data.iter().map(|d| d.0).fold(f64::INFINITY, f64::min);
-    let pole = -l_min * (l_min + 1.0);
+    let pole = -data.iter().map(|d| d.0).fold(f64::INFINITY, f64::min);
     // For a given σ̄: model = s·a_l with s = 1/κ; minimise Σ w (1 − s a_l/v_l)².
     let evaluate = |sigma_bar: f64| -> (f64, f64) {
         let z: Vec<(f64, f64)> = data
             .iter()
-            .map(|&(l, v, w)| {
-                (
-                    kT / ((l - 1.0) * (l + 2.0) * (l * (l + 1.0) + sigma_bar)) / v,
-                    w,
-                )
-            })
+            .map(|&(big_l, v, w)| (kT / ((big_l - 2.0) * (big_l + sigma_bar)) / v, w))
             .collect();
         let s = z.iter().map(|(z, w)| w * z).sum::<f64>()
             / z.iter().map(|(z, w)| w * z * z).sum::<f64>();
@@ -1127,18 +1159,86 @@ mod tests {
     fn milner_safran_fit_exact() {
         let kT = 1.0;
         let ls: Vec<usize> = (2..=20).collect();
-        for &(kappa, sigma_bar) in &[(20.0, 50.0), (10.0, 0.0), (25.0, -3.0), (5.0, 800.0)] {
-            let v: Vec<f64> = ls
-                .iter()
-                .map(|&l| milner_safran_variance(l, kappa, sigma_bar, kT))
-                .collect();
-            let (k, s) = fit_milner_safran(&ls, &v, kT, (2, 20));
-            eprintln!("M–S exact: κ {k:.6} ({kappa}), σ̄ {s:.5} ({sigma_bar})");
-            assert!((k - kappa).abs() < 1e-5 * kappa);
-            assert!((s - sigma_bar).abs() < 1e-4 * (1.0 + sigma_bar.abs()));
+        let lattice = Wavenumber::TriangularLattice {
+            spacing: sphere_lattice_spacing(642),
+        };
+        for w in [Wavenumber::Continuum, lattice] {
+            for &(kappa, sigma_bar) in &[(20.0, 50.0), (10.0, 0.0), (25.0, -3.0), (5.0, 800.0)] {
+                let v: Vec<f64> = ls
+                    .iter()
+                    .map(|&l| milner_safran_variance(l, kappa, sigma_bar, kT, w))
+                    .collect();
+                let (k, s) = fit_milner_safran(&ls, &v, kT, (2, 20), w);
+                eprintln!("M–S exact, {w:?}: κ {k:.6} ({kappa}), σ̄ {s:.5} ({sigma_bar})");
+                assert!((k - kappa).abs() < 1e-5 * kappa);
+                assert!((s - sigma_bar).abs() < 1e-4 * (1.0 + sigma_bar.abs()));
+            }
+            let (k, _) = fit_milner_safran(&ls, &vec![1.0; ls.len()], kT, (2, 2), w);
+            assert!(k.is_nan());
         }
-        let (k, _) = fit_milner_safran(&ls, &vec![1.0; ls.len()], kT, (2, 2));
-        assert!(k.is_nan());
+        // The lattice eigenvalue tends to l(l+1) at small l·a/R and falls below it.
+        let (l2, l16) = (
+            sphere_mode_eigenvalue(2, lattice),
+            sphere_mode_eigenvalue(16, lattice),
+        );
+        assert!(
+            (l2 / 6.0 - 1.0).abs() < 0.01 && l16 < 0.75 * 272.0,
+            "{l2} {l16}"
+        );
+    }
+
+    /// The Meyer bending energy of `r = R(1 + ε Y_lm)` on an icosphere, over
+    /// the continuum's ½ε²(L−2)L per unit κ with L = l(l+1) (the Milner–Safran
+    /// bending factor), averaged over m: it follows the lattice eigenvalue's
+    /// (L'−2)L' / ((L−2)L) at l = 6..16 to 1.6 % at 642 nodes and 0.4 % at 2562
+    /// (asserted: 3 %), where the continuum is off by up to 55 % and 18 %.
+    /// (Below l ≈ 5 the icosahedral mesh's own shape-dependent error, the
+    /// −0.47 % of its sphere energy at 642 nodes, is comparable with the tiny
+    /// mode energies: `Y_l0` alone gives 0.79, 0.95, 0.98 at l = 2, 3, 4 with 642
+    /// nodes and 0.94, 0.99, 1.00 with 2562.)
+    #[test]
+    fn lattice_eigenvalue_is_the_meyer_energy_of_a_sphere_mode() {
+        use crate::geometry::Membrane;
+        use crate::mesh::{icosphere, Vec3};
+        let eps = 1e-3;
+        for n_triang in [7, 15] {
+            let mut m = Membrane::new(icosphere(n_triang, 1.0).unwrap());
+            let base: Vec<Vec3> = m.mesh().positions().to_vec();
+            let e0 = m.unit_bending_energy();
+            let lattice = Wavenumber::TriangularLattice {
+                spacing: sphere_lattice_spacing(base.len()),
+            };
+            for l in [6usize, 8, 10, 12, 16] {
+                let mut ratio = 0.0;
+                for mm in -(l as i32)..=(l as i32) {
+                    let pos = base
+                        .iter()
+                        .map(|p| {
+                            let r = p.norm();
+                            let y = real_spherical_harmonics(l, p.z / r, p.y.atan2(p.x))
+                                [ylm_index(l, mm)];
+                            p * (1.0 + eps * y)
+                        })
+                        .collect();
+                    m.set_positions(pos);
+                    let big_l = (l * (l + 1)) as f64;
+                    ratio += (m.unit_bending_energy() - e0)
+                        / (0.5 * eps * eps * (big_l - 2.0) * big_l)
+                        / (2 * l + 1) as f64;
+                }
+                let big_l = (l * (l + 1)) as f64;
+                let lat = sphere_mode_eigenvalue(l, lattice);
+                let want = (lat - 2.0) * lat / ((big_l - 2.0) * big_l);
+                eprintln!(
+                    "N = {}, l = {l}: E/E_continuum = {ratio:.4}, lattice {want:.4}",
+                    base.len()
+                );
+                assert!(
+                    (ratio / want - 1.0).abs() < 0.03,
+                    "l = {l}: {ratio} vs {want}"
+                );
+            }
+        }
     }
 
     #[test]
@@ -1160,7 +1260,8 @@ mod tests {
         for _ in 0..realizations {
             let mut u = vec![0.0; (l_max + 1) * (l_max + 1)];
             for l in 2..=l_max {
-                let s = milner_safran_variance(l, kappa, sigma_bar, kT).sqrt();
+                let s =
+                    milner_safran_variance(l, kappa, sigma_bar, kT, Wavenumber::Continuum).sqrt();
                 for m in -(l as i32)..=(l as i32) {
                     u[ylm_index(l, m)] = s * rng.normal();
                 }
@@ -1179,7 +1280,7 @@ mod tests {
             }
         }
         let ls: Vec<usize> = (0..=l_max).collect();
-        let (k, s) = fit_milner_safran(&ls, &mean_sq, kT, (2, l_max));
+        let (k, s) = fit_milner_safran(&ls, &mean_sq, kT, (2, l_max), Wavenumber::Continuum);
         eprintln!("M–S synthetic surfaces: κ = {k:.3} (10), σ̄ = {s:.2} (20)");
         // Statistical errors with 200 realizations: ≈1.7% on κ, ≈5.5% on σ̄
         // (100 seeds: worst 4.7% and 16%).

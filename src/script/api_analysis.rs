@@ -1,7 +1,7 @@
 //! Script access to the analysis layer: statistics of time series, shape
 //! descriptors, exact reference energies (spheroid, axisymmetric vesicles).
 
-use super::convert::{err, lift, number, to_array, SResult};
+use super::convert::{err, lift, number, to_array, Params, SResult};
 use super::handles::{McHandle, MeshHandle};
 use super::Ctx;
 use crate::analysis::{axisymmetric, shape, spectrum, spheroid, stats};
@@ -10,6 +10,41 @@ use std::rc::Rc;
 
 fn floats(a: &Array, what: &str) -> SResult<Vec<f64>> {
     a.iter().map(|v| number(v, what)).collect()
+}
+
+/// The Milner–Safran fit of m-averaged means (index = l) as the script's map
+/// `#{kappa, sigma_bar, model}`, `model[l]` the fitted variance (0 below l = 2).
+fn milner_safran_map(
+    means: &Array,
+    kt: f64,
+    l_lo: INT,
+    l_hi: INT,
+    wavenumber: spectrum::Wavenumber,
+) -> SResult<Map> {
+    let v = floats(means, "milner_safran_fit: means")?;
+    if l_lo < 2 || l_hi < l_lo + 1 {
+        return err(format!(
+            "milner_safran_fit: the l range must satisfy 2 <= l_lo < l_hi, got {l_lo}..{l_hi}"
+        ));
+    }
+    let ls: Vec<usize> = (0..v.len()).collect();
+    let (kappa, sigma_bar) =
+        spectrum::fit_milner_safran(&ls, &v, kt, (l_lo as usize, l_hi as usize), wavenumber);
+    let mut m = Map::new();
+    m.insert("kappa".into(), kappa.into());
+    m.insert("sigma_bar".into(), sigma_bar.into());
+    let model: Array = ls
+        .iter()
+        .map(|&l| {
+            Dynamic::from_float(if l >= 2 {
+                spectrum::milner_safran_variance(l, kappa, sigma_bar, kt, wavenumber)
+            } else {
+                0.0
+            })
+        })
+        .collect();
+    m.insert("model".into(), model.into());
+    Ok(m)
 }
 
 /// Register the analysis functions.
@@ -68,30 +103,48 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
     engine.register_fn(
         "milner_safran_fit",
         |means: Array, kt: f64, l_lo: INT, l_hi: INT| -> SResult<Map> {
-            let v = floats(&means, "milner_safran_fit: means")?;
-            if l_lo < 2 || l_hi < l_lo + 1 {
-                return err(format!(
-                    "milner_safran_fit: the l range must satisfy 2 <= l_lo < l_hi, got {l_lo}..{l_hi}"
-                ));
-            }
-            let ls: Vec<usize> = (0..v.len()).collect();
-            let (kappa, sigma_bar) =
-                spectrum::fit_milner_safran(&ls, &v, kt, (l_lo as usize, l_hi as usize));
-            let mut m = Map::new();
-            m.insert("kappa".into(), kappa.into());
-            m.insert("sigma_bar".into(), sigma_bar.into());
-            let model: Array = ls
-                .iter()
-                .map(|&l| {
-                    Dynamic::from_float(if l >= 2 {
-                        spectrum::milner_safran_variance(l, kappa, sigma_bar, kt)
-                    } else {
-                        0.0
-                    })
-                })
-                .collect();
-            m.insert("model".into(), model.into());
-            Ok(m)
+            milner_safran_map(&means, kt, l_lo, l_hi, spectrum::Wavenumber::Continuum)
+        },
+    );
+    engine.register_fn(
+        "milner_safran_fit",
+        |means: Array, opts: Map| -> SResult<Map> {
+            let p = Params::new(
+                "milner_safran_fit",
+                opts,
+                &["kT", "l_lo", "l_hi", "nodes", "wavenumber"],
+            )?;
+            let kt = p.positive("kT", Some(1.0))?;
+            let l_lo = p.opt_uint("l_lo")?.unwrap_or(2) as INT;
+            let l_hi = match p.opt_uint("l_hi")? {
+                Some(l) => l as INT,
+                None => return err("milner_safran_fit: `l_hi` is required (the highest l fitted)"),
+            };
+            let wavenumber = match p.opt_str("wavenumber")?.as_deref() {
+                None | Some("lattice") => match p.opt_uint("nodes")? {
+                    Some(n) if n >= 12 => spectrum::Wavenumber::TriangularLattice {
+                        spacing: spectrum::sphere_lattice_spacing(n as usize),
+                    },
+                    Some(n) => {
+                        return err(format!(
+                            "milner_safran_fit: `nodes` must be the mesh's node count (≥ 12), got {n}"
+                        ))
+                    }
+                    None => {
+                        return err(
+                            "milner_safran_fit: the lattice wavenumber needs `nodes: mesh.nodes` \
+                             (or `wavenumber: \"continuum\"`)",
+                        )
+                    }
+                },
+                Some("continuum") => spectrum::Wavenumber::Continuum,
+                Some(other) => {
+                    return err(format!(
+                        "milner_safran_fit: `wavenumber` must be \"lattice\" or \"continuum\", got \"{other}\""
+                    ))
+                }
+            };
+            milner_safran_map(&means, kt, l_lo, l_hi, wavenumber)
         },
     );
     engine.register_fn("equilibration_index", |a: Array| -> SResult<INT> {

@@ -115,7 +115,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("save_trace", "save_trace(mc, path)", "CSV trace"),
     ("save_csv", "save_csv(path, [names], [[row], ...])", "CSV table of numbers (one row per inner array)"),
     ("plot_trace", "plot_trace(mc, path [, title])", "SVG/PNG plot of the trace"),
-    ("plot_series", "plot_series(path, #{x: [...], series: #{name: [...]}, x_label, title})", "SVG/PNG plot of any series, one panel each"),
+    ("plot_series", "plot_series(path, #{x: [...], series: #{name: [...]}, x_label, title, layout})", "SVG/PNG plot of any series, one panel each (layout: \"panels\", default) or all on one set of axes with a legend (\"shared\")"),
     ("out_dir", "out_dir()", "the output directory"),
     // analysis
     ("mean", "mean(array)", "arithmetic mean"),
@@ -130,7 +130,8 @@ pub const API: &[(&str, &str, &str)] = &[
     ("snapshots", "spec.snapshots", "snapshots added so far"),
     ("bins", "spec.bins -> [#{q, mean, std_error, modes, tau}]", "radially binned lx·ly⟨|h_q|²⟩ with block-averaged errors; tau: autocorrelation time in snapshots"),
     ("fit", "spec.fit(#{kT, q_max, wavenumber}) -> #{kappa, kappa_err, sigma, sigma_err, chi2_red, bins}", "weighted fit of kT/(κk⁴ + σk²) over q < q_max; k² is the triangular lattice's Laplacian eigenvalue 4(1 − J₀(qa))/a² at the mean spacing (wavenumber: \"lattice\", default; removes the ≈ (qa)²/8 discretisation bias) or q² (\"continuum\")"),
-    ("milner_safran_fit", "milner_safran_fit(means, kT, l_lo, l_hi) -> #{kappa, sigma_bar, model}", "fit ⟨|u_lm|²⟩ = kT / (κ (l−1)(l+2)(l(l+1) + σ̄))"),
+    ("milner_safran_fit", "milner_safran_fit(means, #{kT, l_lo, l_hi, nodes, wavenumber}) -> #{kappa, sigma_bar, model}", "fit ⟨|u_lm|²⟩ = kT / (κ (L−2)(L + σ̄)), L the triangulated sphere's Laplacian eigenvalue R²·4(1 − J₀(√(l(l+1))·a/R))/a² with a/R from `nodes` (wavenumber: \"lattice\", default; removes the mesh's softening of high l) or l(l+1) (\"continuum\"); kT 1, l_lo 2 by default"),
+    ("milner_safran_fit", "milner_safran_fit(means, kT, l_lo, l_hi) -> #{kappa, sigma_bar, model}", "the same fit in the continuum's L = l(l+1) (Milner & Safran's form)"),
     ("spheroid_bending_energy", "spheroid_bending_energy(a, c)", "exact ½∮(2H)²dA of the spheroid x = y = a, z = c"),
     ("axisymmetric_reference", "axisymmetric_reference(v, \"oblate\"|\"prolate\"|\"stomatocyte\")", "minimum-energy axisymmetric vesicle at reduced volume v: #{reduced_energy, contour, ...}"),
     // checks and math

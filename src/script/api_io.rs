@@ -147,7 +147,14 @@ pub fn plot_trace(mc: &McHandle, path: &Path, title: &str) -> Result<(), String>
         ("reduced volume", &v),
         ("move acceptance", &ma),
     ];
-    write_plot(path, &x, &series, "sweep", title)
+    write_plot(
+        path,
+        &x,
+        &series,
+        "sweep",
+        title,
+        render::PlotLayout::Panels,
+    )
 }
 
 /// Write panels of `series` against `x` as PNG (by extension) or SVG, atomically.
@@ -157,23 +164,33 @@ fn write_plot(
     series: &[(&str, &[f64])],
     x_label: &str,
     title: &str,
+    layout: render::PlotLayout,
 ) -> Result<(), String> {
+    let plot = render::TracePlot {
+        x,
+        series,
+        x_label,
+        title,
+        layout,
+    };
     let is_png = path.extension().map(|e| e == "png").unwrap_or(false);
     let bytes = if is_png {
-        render::trace_plot_png(x, series, x_label, title, 900, 700)?
+        plot.png(900, 700)?
     } else {
-        render::trace_plot_svg(x, series, x_label, title)?.into_bytes()
+        plot.svg()?.into_bytes()
     };
     write_atomic(path, &bytes).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
-/// Plot named series against `x` (one panel each) as SVG or PNG, by extension.
+/// Plot named series against `x` (one panel each, or all on shared axes) as
+/// SVG or PNG, by extension.
 pub fn plot_series(
     path: &Path,
     x_label: &str,
     x: &[f64],
     series: &[(String, Vec<f64>)],
     title: &str,
+    layout: render::PlotLayout,
 ) -> Result<(), String> {
     if series.is_empty() {
         return Err("plot_series: no series to plot".into());
@@ -191,7 +208,7 @@ pub fn plot_series(
         .iter()
         .map(|(n, v)| (n.as_str(), v.as_slice()))
         .collect();
-    write_plot(path, x, &refs, x_label, title)
+    write_plot(path, x, &refs, x_label, title, layout)
 }
 
 /// Numbers of a script array, naming the array in errors.
@@ -469,7 +486,11 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_fn(
         "plot_series",
         move |path: &str, opts: rhai::Map| -> SResult<()> {
-            let p = Params::new("plot_series", opts, &["x", "x_label", "series", "title"])?;
+            let p = Params::new(
+                "plot_series",
+                opts,
+                &["x", "x_label", "series", "title", "layout"],
+            )?;
             let x = match p.get("x").and_then(|v| v.clone().try_cast::<rhai::Array>()) {
                 Some(a) => numbers(&a, "plot_series: x")?,
                 None => return err("plot_series: `x` must be an array of numbers"),
@@ -493,12 +514,22 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             };
             let x_label = p.opt_str("x_label")?.unwrap_or_else(|| "x".into());
             let title = p.opt_str("title")?.unwrap_or_default();
+            let layout = match p.opt_str("layout")?.as_deref() {
+                None | Some("panels") => render::PlotLayout::Panels,
+                Some("shared") => render::PlotLayout::Shared,
+                Some(other) => {
+                    return err(format!(
+                        "plot_series: `layout` must be \"panels\" or \"shared\", got \"{other}\""
+                    ))
+                }
+            };
             lift(plot_series(
                 &c.out_path(path),
                 &x_label,
                 &x,
                 &series,
                 &title,
+                layout,
             ))
         },
     );
