@@ -108,6 +108,53 @@ fn fitted_kappa_matches_input() {
     );
 }
 
+/// The κ deficit is a thermal renormalization, so it must not depend on κ:
+/// at one loop a fluid membrane's κ_R = κ − c·kT·ln(Λ/q) with c independent
+/// of κ (Peliti & Leibler 1985), and a lattice model adds a non-universal
+/// part of the same kind. A sampling or estimator error that scaled the
+/// amplitudes would instead make the deficit grow with κ. Runs input κ = 10
+/// and 40 side by side (two threads, the thermal test's protocol, 6 min on 2
+/// cores) and asserts that their deficits agree within 3 combined standard
+/// errors. Measured 2026-12-15 (6 min): 1.250 ± 0.119 and 1.264 ± 0.567 kT,
+/// 0.02 combined standard errors apart; single runs at κ = 15, 20, 30 give
+/// 1.67 ± 0.18, 1.45 ± 0.25, 1.25 ± 0.40.
+/// `cargo test --release --test planar_spectrum deficit -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn kappa_deficit_does_not_depend_on_kappa() {
+    let qa_max = env("SPEC_QA", 0.8);
+    let runs: Vec<(f64, f64, f64)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = [10.0, 40.0]
+            .into_iter()
+            .map(|kappa| {
+                scope.spawn(move || {
+                    let r = run(kappa, BendingScheme::Meyer);
+                    let s = r.run().unwrap();
+                    let fit = s.fit(1.0, 0.0, qa_max / r.spacing, s.lattice());
+                    (kappa, fit.kappa, fit.kappa_err)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for &(kappa, k, e) in &runs {
+        println!(
+            "input κ = {kappa}: fitted κ = {k:.3} ± {e:.3}, deficit {:.3} kT",
+            kappa - k
+        );
+    }
+    let (d0, e0) = (runs[0].0 - runs[0].1, runs[0].2);
+    let (d1, e1) = (runs[1].0 - runs[1].1, runs[1].2);
+    let z = (d0 - d1) / (e0 * e0 + e1 * e1).sqrt();
+    println!(
+        "deficits differ by {:.3} kT = {z:.2} combined standard errors",
+        d0 - d1
+    );
+    assert!(z.abs() < 3.0, "deficits {d0} ± {e0} and {d1} ± {e1}");
+    // Both are a kT-scale shift, not zero and not a fraction of κ.
+    assert!(d0 > 0.0 && d0 < 3.0, "deficit at κ = 10: {d0}");
+}
+
 /// Energy per unit κ of h = ε cos(q x) on the nodes' in-plane positions, over
 /// the continuum value ¼ ε² q⁴ lx ly, for the mode (1, 0).
 fn static_ratio(m: &mut Membrane, scheme: BendingScheme) -> f64 {
