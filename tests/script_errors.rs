@@ -246,6 +246,7 @@ fn analysis_and_helpers_refuse_unusable_data() {
         ("milner_safran_range", "", "milner_safran_fit([0.0, 0.0, 1.0, 0.5], 1.0, 3, 3)", &["milner_safran_fit: the l range must satisfy 2 <= l_lo < l_hi, got 3..3"]),
         ("milner_safran_string", "", "milner_safran_fit([0.0, \"x\"], 1.0, 2, 5)", &["milner_safran_fit: means must be a number, got string"]),
         ("milner_safran_no_nodes", "", "milner_safran_fit([0.0, 0.0, 1.0, 0.5], #{ l_hi: 3 })", &["milner_safran_fit: the lattice wavenumber needs `nodes: mesh.nodes`"]),
+        ("milner_safran_unresolved", "", "milner_safran_fit([0.0, 0.0, 1.0, 0.5], #{ l_hi: 30, nodes: 162 })", &["milner_safran_fit: l_hi = 30 is finer than the mesh resolves", "lower l_hi"]),
         ("milner_safran_no_l_hi", "", "milner_safran_fit([0.0, 0.0, 1.0, 0.5], #{ nodes: 642 })", &["milner_safran_fit: `l_hi` is required"]),
         ("milner_safran_key", "", "milner_safran_fit([0.0, 0.0, 1.0, 0.5], #{ l_hi: 3, nodes: 642, kt: 1.0 })", &["milner_safran_fit", "kt"]),
         ("milner_safran_wavenumber", "", "milner_safran_fit([0.0, 0.0, 1.0, 0.5], #{ l_hi: 3, nodes: 642, wavenumber: \"lat\" })", &["`wavenumber` must be \"lattice\" or \"continuum\", got \"lat\""]),

@@ -144,6 +144,18 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
                     ))
                 }
             };
+            if let spectrum::Wavenumber::TriangularLattice { spacing } = wavenumber {
+                // Past the first maximum of 1 − J₀ (x = 3.8317, the first zero
+                // of J₁) the lattice eigenvalue falls again: the mesh no longer
+                // resolves the mode.
+                let x = ((l_hi * (l_hi + 1)) as f64).sqrt() * spacing;
+                if x > 3.8317 {
+                    return err(format!(
+                        "milner_safran_fit: l_hi = {l_hi} is finer than the mesh resolves \
+                         (√(l(l+1))·a/R = {x:.2} > 3.83 with a/R = {spacing:.3}); lower l_hi"
+                    ));
+                }
+            }
             milner_safran_map(&means, kt, l_lo, l_hi, wavenumber)
         },
     );
