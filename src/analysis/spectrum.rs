@@ -665,7 +665,9 @@ pub fn milner_safran_variance(
 /// Fits `⟨|u_lm|²⟩ = kT / (κ (L−2)(L + σ̄))` and returns `(κ, σ̄)`; `L` is
 /// `l(l+1)` for [`Wavenumber::Continuum`] (Milner & Safran's form) or the
 /// triangulated sphere's eigenvalue ([`sphere_mode_eigenvalue`]), which
-/// removes the mesh's softening of the higher modes.
+/// removes the mesh's softening of the higher modes. With the lattice form
+/// keep `√(l(l+1))·a/R` below 3.83, where the eigenvalue peaks: beyond it
+/// the mesh does not resolve the mode (the script function refuses such l).
 ///
 /// `mean_sq_per_l[i]` is the m-averaged (`Σ_m/(2l+1)`) and time-averaged `|u_lm|²`
 /// at `l_values[i]`; only `l_range.0 ≤ l ≤ l_range.1`, `l ≥ 2` and positive values
