@@ -9,6 +9,11 @@
 //! bits: a triangle's corners do not depend on which lane, or whether a
 //! pair, computed them. (A move of a valence-6 node evaluates six triangles;
 //! in pairs that is three passes of one instruction stream.)
+//!
+//! On x86-64 there is also [`F4`], four lanes in one AVX register, for code
+//! compiled with AVX enabled (the move preview's AVX path): six triangles
+//! are then a pass of four and a pass of two. AVX alone has no fused
+//! multiply-add, so the same argument gives the scalar bits per lane.
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
@@ -81,6 +86,8 @@ impl Lane for f64 {
 }
 
 pub(crate) use pair_impl::F2;
+#[cfg(target_arch = "x86_64")]
+pub(crate) use quad_impl::F4;
 
 #[cfg(target_arch = "x86_64")]
 mod pair_impl {
@@ -180,6 +187,129 @@ mod pair_impl {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+mod quad_impl {
+    use super::Lane;
+    use std::arch::x86_64::*;
+    use std::ops::{Add, Div, Mul, Neg, Sub};
+
+    /// Four `f64` lanes in one AVX register (lane 0 is the lowest).
+    ///
+    /// Only for functions compiled with AVX enabled, on AVX CPUs: the AVX
+    /// intrinsics these `inline(always)` operations call are inlined only
+    /// there (elsewhere they would be calls, or fault), and the only way to
+    /// make an `F4`, [`F4::new`], is `unsafe` for that reason.
+    #[derive(Clone, Copy)]
+    pub(crate) struct F4(__m256d);
+
+    // SAFETY (every `unsafe` block below): an `F4` exists only on an AVX
+    // CPU (see `F4::new`), so these AVX intrinsics are available; they read
+    // and write only their register operands.
+
+    impl F4 {
+        /// `[lane0, lane1, lane2, lane3]`.
+        ///
+        /// # Safety
+        /// The CPU must support AVX.
+        #[inline(always)]
+        pub(crate) unsafe fn new(lanes: [f64; 4]) -> F4 {
+            let [l0, l1, l2, l3] = lanes;
+            F4(unsafe { _mm256_set_pd(l3, l2, l1, l0) })
+        }
+
+        /// The register (for shuffles and stores by AVX code).
+        #[inline(always)]
+        pub(crate) fn raw(self) -> __m256d {
+            self.0
+        }
+    }
+
+    macro_rules! binary {
+        ($tr:ident, $f:ident, $op:ident) => {
+            impl $tr for F4 {
+                type Output = F4;
+                #[inline(always)]
+                fn $f(self, o: F4) -> F4 {
+                    F4(unsafe { $op(self.0, o.0) })
+                }
+            }
+        };
+    }
+    binary!(Add, add, _mm256_add_pd);
+    binary!(Sub, sub, _mm256_sub_pd);
+    binary!(Mul, mul, _mm256_mul_pd);
+    binary!(Div, div, _mm256_div_pd);
+
+    impl Neg for F4 {
+        type Output = F4;
+        #[inline(always)]
+        fn neg(self) -> F4 {
+            // Flip the sign bits, as scalar negation does.
+            F4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
+        }
+    }
+
+    impl Lane for F4 {
+        type Mask = __m256d;
+
+        #[inline(always)]
+        fn splat(x: f64) -> F4 {
+            F4(unsafe { _mm256_set1_pd(x) })
+        }
+
+        #[inline(always)]
+        fn sqrt(self) -> F4 {
+            F4(unsafe { _mm256_sqrt_pd(self.0) })
+        }
+
+        #[inline(always)]
+        fn negative_mask(self) -> __m256d {
+            // An ordered comparison: NaN lanes compare false.
+            unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, _mm256_setzero_pd()) }
+        }
+
+        #[inline(always)]
+        fn or(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_or_pd(a, b) }
+        }
+
+        #[inline(always)]
+        fn and_not(a: __m256d, b: __m256d) -> __m256d {
+            unsafe { _mm256_andnot_pd(b, a) }
+        }
+
+        #[inline(always)]
+        fn select(m: __m256d, a: F4, b: F4) -> F4 {
+            // Masks are all ones or all zeros per lane, so the sign bit
+            // that `blendv` reads decides as the whole mask would.
+            F4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
+        }
+
+        #[inline(always)]
+        fn pair(a: F4, b: F4, lane: usize) -> [f64; 2] {
+            debug_assert!(lane < 4);
+            let mut out = [0.0; 2];
+            unsafe {
+                let (a, b) = if lane < 2 {
+                    (_mm256_castpd256_pd128(a.0), _mm256_castpd256_pd128(b.0))
+                } else {
+                    (
+                        _mm256_extractf128_pd::<1>(a.0),
+                        _mm256_extractf128_pd::<1>(b.0),
+                    )
+                };
+                let p = if lane.is_multiple_of(2) {
+                    _mm_unpacklo_pd(a, b)
+                } else {
+                    _mm_unpackhi_pd(a, b)
+                };
+                _mm_storeu_pd(out.as_mut_ptr(), p);
+            }
+            out
+        }
+    }
+}
+
 #[cfg(not(target_arch = "x86_64"))]
 mod pair_impl {
     use super::Lane;
@@ -257,6 +387,39 @@ mod pair_impl {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Each lane of a quad gives the scalar bits, also for NaN and signed
+    /// zeros (skipped without AVX).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn quad_lanes_match_scalar_bits() {
+        if !std::arch::is_x86_feature_detected!("avx") {
+            return;
+        }
+        let xs = [1.5, -0.0, 0.0, -3.25, f64::NAN, 1e-310, 7.0];
+        for &a in &xs {
+            for &b in &xs {
+                let (la, lb) = ([a, b, 2.0 * a, 0.5 * b], [b, a, 3.0, 0.25 * b]);
+                // SAFETY: AVX is available (checked above).
+                let (p, q) = unsafe { (F4::new(la), F4::new(lb)) };
+                let same = |v: F4, f: &dyn Fn(f64, f64) -> f64| {
+                    (0..4).all(|l| F4::pair(v, v, l)[0].to_bits() == f(la[l], lb[l]).to_bits())
+                };
+                assert!(same(p + q, &|a, b| a + b));
+                assert!(same(p - q, &|a, b| a - b));
+                assert!(same(p * q, &|a, b| a * b));
+                assert!(same(p / q, &|a, b| a / b));
+                assert!(same(-p, &|a, _| -a));
+                assert!(same(p.sqrt(), &|a, _| a.sqrt()));
+                let m = F4::and_not(F4::negative_mask(p), F4::negative_mask(q));
+                let s = F4::select(F4::or(m, F4::negative_mask(-q)), q, F4::splat(2.0));
+                assert!(same(s, &|a, b| {
+                    let m = f64::and_not(Lane::negative_mask(a), Lane::negative_mask(b));
+                    f64::select(f64::or(m, Lane::negative_mask(-b)), b, 2.0)
+                }));
+            }
+        }
+    }
 
     /// Each lane of a pair gives the scalar bits, also for NaN and signed zeros.
     #[test]

@@ -10,6 +10,8 @@
 //! evaluates the same triangles the same way and folds corners in the same
 //! order, the caches stay bit-identical to [`node_geometry`] at every moment.
 
+#[cfg(target_arch = "x86_64")]
+use super::node::triangle_quad_at;
 use super::node::{
     fold_crosses, for_each_corner, is_periodic, node_geometry, node_normal, slot_count,
     triangle_at, triangle_pair_at, Corner, CornerSum, Cross, NodeCache, NodeGeom,
@@ -639,20 +641,32 @@ impl Membrane {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     unsafe fn preview_move_avx(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
-        self.preview_move_plain(i, p, pv);
+        self.preview_move_lanes::<true>(i, p, pv);
     }
 
     #[inline(always)]
     fn preview_move_plain(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
+        self.preview_move_lanes::<false>(i, p, pv);
+    }
+
+    /// `QUAD`: evaluate triangles four at a time in `F4` lanes (only
+    /// from [`Membrane::preview_move_avx`]).
+    #[inline(always)]
+    fn preview_move_lanes<const QUAD: bool>(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
         if is_periodic(&self.mesh) {
-            self.preview_move_in::<true>(i, p, pv);
+            self.preview_move_in::<true, QUAD>(i, p, pv);
         } else {
-            self.preview_move_in::<false>(i, p, pv);
+            self.preview_move_in::<false, QUAD>(i, p, pv);
         }
     }
 
     #[inline(always)]
-    fn preview_move_in<const P: bool>(&self, i: usize, p: &Vec3, pv: &mut MovePreview) {
+    fn preview_move_in<const P: bool, const QUAD: bool>(
+        &self,
+        i: usize,
+        p: &Vec3,
+        pv: &mut MovePreview,
+    ) {
         let mesh = &self.mesh;
         // Compute with the position that will be stored, so the caches match
         // a recompute bit for bit also when the move crosses a periodic wall.
@@ -686,16 +700,55 @@ impl Membrane {
                 [&x, &mesh.pos[a as usize], &mesh.pos[b as usize]],
             )
         };
-        // Two triangles at a time (one per lane), then the odd one.
-        let pairs = count / 2;
+        // On AVX four triangles at a time, then two at a time (one per
+        // lane), then the odd one: the same bits whichever way (see `lanes`).
+        let quads = if QUAD { count / 4 } else { 0 };
+        #[cfg(target_arch = "x86_64")]
+        {
+            let (own4, before4, after4, cross4) = (
+                pv.own[..4 * quads].chunks_exact_mut(4),
+                pv.before[..4 * quads].chunks_exact_mut(4),
+                pv.after[..4 * quads].chunks_exact_mut(4),
+                pv.cross[..4 * quads].chunks_exact_mut(4),
+            );
+            for (q, (((o, b), a), xc)) in own4.zip(before4).zip(after4).zip(cross4).enumerate() {
+                // Only the last entry can wrap (four slots fit in the ring).
+                let fan = std::array::from_fn(|t| {
+                    let k = 4 * q + t;
+                    ring[if k == v { 0 } else { k }]
+                });
+                let o: &mut [Corner; 4] = o.try_into().expect("chunks of four");
+                let b: &mut [Corner; 4] = b.try_into().expect("chunks of four");
+                let a: &mut [Corner; 4] = a.try_into().expect("chunks of four");
+                let xc: &mut [Cross; 4] = xc.try_into().expect("chunks of four");
+                // SAFETY: QUAD is set only by `preview_move_avx`, which is
+                // compiled with AVX and called on AVX CPUs.
+                // Crosses are read only where they are kept (some c0 ≠ 0).
+                unsafe {
+                    triangle_quad_at::<P>(
+                        mesh,
+                        i as u32,
+                        &x,
+                        fan,
+                        o,
+                        b,
+                        a,
+                        if crosses { Some(xc) } else { None },
+                    )
+                };
+            }
+        }
+        let k0 = 4 * quads;
+        let pairs = (count - k0) / 2;
+        let end = k0 + 2 * pairs;
         let (own2, before2, after2, cross2) = (
-            pv.own[..2 * pairs].chunks_exact_mut(2),
-            pv.before[..2 * pairs].chunks_exact_mut(2),
-            pv.after[..2 * pairs].chunks_exact_mut(2),
-            pv.cross[..2 * pairs].chunks_exact_mut(2),
+            pv.own[k0..end].chunks_exact_mut(2),
+            pv.before[k0..end].chunks_exact_mut(2),
+            pv.after[k0..end].chunks_exact_mut(2),
+            pv.cross[k0..end].chunks_exact_mut(2),
         );
         for (p, (((o, b), a), x)) in own2.zip(before2).zip(after2).zip(cross2).enumerate() {
-            let ((ids0, pos0), (ids1, pos1)) = (tri(2 * p), tri(2 * p + 1));
+            let ((ids0, pos0), (ids1, pos1)) = (tri(k0 + 2 * p), tri(k0 + 2 * p + 1));
             let ([o0, o1], [b0, b1], [a0, a1]) = (o, b, a) else {
                 unreachable!("chunks of two")
             };
@@ -705,12 +758,11 @@ impl Membrane {
                 [pos0, pos1],
                 [[o0, b0, a0], [o1, b1, a1]],
             );
-            // Crosses are read only where they are kept (some c0 ≠ 0).
             if crosses {
                 x.copy_from_slice(&xs);
             }
         }
-        if count % 2 == 1 {
+        if end < count {
             let k = count - 1;
             let (ids, pos) = tri(k);
             let x = triangle_at::<P>(

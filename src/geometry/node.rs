@@ -4,7 +4,7 @@
 //! contributions (a [`Corner`] each). Every triangle is computed by
 //! [`triangle_lanes`] in the frame of its smallest node id, which yields all
 //! three corners at once (for one triangle, or for two in the lanes of an
-//! [`F2`], with the same bits); the from-scratch path ([`node_geometry`]) and the
+//! [`F2`], or four in an [`F4`] on AVX, with the same bits); the from-scratch path ([`node_geometry`]) and the
 //! incremental path of [`super::Membrane`] both do that and fold a node's
 //! corners in ring order with [`CornerSum`], so a cached value is
 //! bit-identical to a recompute: the same floating-point operations in the
@@ -15,6 +15,8 @@
 //! Helfrich terms with c0 ≠ 0 and readers of [`NodeGeom::normal`] need it, so
 //! the corners that every move re-folds stay small.
 
+#[cfg(target_arch = "x86_64")]
+use super::lanes::F4;
 use super::lanes::{Lane, F2};
 use crate::mesh::{Boundary, Mesh, Vec3};
 
@@ -176,9 +178,15 @@ fn triangle_lanes<T: Lane>(
     let ov = T::and_not(dot_v.negative_mask(), ou);
     let ow = T::and_not(T::and_not(dot_w.negative_mask(), ou), ov);
     let any = T::or(T::or(ou, ov), ow);
-    let first = [ou, ov, ow];
-    let share: [T; 3] =
-        std::array::from_fn(|k| T::select(first[k], half, T::select(any, quarter, voronoi[k])));
+    // (Written out, not `array::from_fn`: a generic helper that is not
+    // inlined would leave the `F4` operations in it as calls.)
+    let share_of =
+        |first: T::Mask, voronoi: T| T::select(first, half, T::select(any, quarter, voronoi));
+    let share = [
+        share_of(ou, voronoi[0]),
+        share_of(ov, voronoi[1]),
+        share_of(ow, voronoi[2]),
+    ];
     // The triangle's cone from the origin, (1/3) A_T (x_T · n̂_T), shared in
     // proportion to the mixed-area parts (stored times 3).
     let height = if with_cone {
@@ -190,25 +198,31 @@ fn triangle_lanes<T: Lane>(
     // (stored negated: adding −k is bit for bit subtracting k).
     let k_u = combine(e_uv, cot_w, e_uw, cot_v);
     let k_v = sub3(&scale(&e_vw, cot_u), &scale(e_uv, cot_w));
-    let k_w = combine(e_uw, cot_v, &e_vw, cot_u).map(|x| -x);
-    let kvec = [k_u, k_v, k_w];
-    let corners = std::array::from_fn(|c| {
-        let (s, k) = (share[c], &kvec[c]);
-        [s, s * height, -k[0], -k[1], -k[2], T::splat(0.0)]
-    });
+    let w = combine(e_uw, cot_v, &e_vw, cot_u);
+    let k_w = [-w[0], -w[1], -w[2]];
+    let corner = |s: T, k: &V3<T>| [s, s * height, -k[0], -k[1], -k[2], T::splat(0.0)];
+    let corners = [
+        corner(share[0], &k_u),
+        corner(share[1], &k_v),
+        corner(share[2], &k_w),
+    ];
     (corners, cross)
 }
 
 /// The corners of lane `lane` of a [`triangle_lanes`] result.
 #[inline(always)]
 fn corners_of<T: Lane>(t: &[[T; 6]; 3], lane: usize) -> [Corner; 3] {
-    t.map(|c| {
-        Corner([
-            T::pair(c[0], c[1], lane),
-            T::pair(c[2], c[3], lane),
-            T::pair(c[4], c[5], lane),
-        ])
-    })
+    t.map(|c| corner_of(&c, lane))
+}
+
+/// Lane `lane` of one corner's six lanes.
+#[inline(always)]
+fn corner_of<T: Lane>(c: &[T; 6], lane: usize) -> Corner {
+    Corner([
+        T::pair(c[0], c[1], lane),
+        T::pair(c[2], c[3], lane),
+        T::pair(c[4], c[5], lane),
+    ])
 }
 
 /// The cross product of lane `lane` of a [`triangle_lanes`] result.
@@ -234,6 +248,19 @@ impl Frame {
     /// whichever node moved.
     #[inline(always)]
     fn of<const PERIODIC: bool>(mesh: &Mesh, ids: [u32; 3], pos: [&Vec3; 3]) -> Frame {
+        let (r, [xu, xv, xw]) = Frame::rotation(ids, pos);
+        Frame {
+            r,
+            xu: *xu,
+            e_uv: edge::<PERIODIC>(mesh, xu, xv),
+            e_uw: edge::<PERIODIC>(mesh, xu, xw),
+        }
+    }
+
+    /// The rotation `r` that starts at the smallest id, and the positions
+    /// of (u, v, w).
+    #[inline(always)]
+    fn rotation(ids: [u32; 3], pos: [&Vec3; 3]) -> (usize, [&Vec3; 3]) {
         // r: where the smallest id sits. Which one it is looks random to the
         // branch predictor, so the rotation is done by indexing, not branching.
         let (a, b, c) = (ids[0], ids[1], ids[2]);
@@ -249,13 +276,7 @@ impl Frame {
             2
         };
         let ring = [pos[0], pos[1], pos[2], pos[0], pos[1]];
-        let (xu, xv, xw) = (ring[r], ring[r + 1], ring[r + 2]);
-        Frame {
-            r,
-            xu: *xu,
-            e_uv: edge::<PERIODIC>(mesh, xu, xv),
-            e_uw: edge::<PERIODIC>(mesh, xu, xw),
-        }
+        (r, [ring[r], ring[r + 1], ring[r + 2]])
     }
 
     /// Store the corners (u's, v's, w's) to `out` in the input order: rotated
@@ -310,6 +331,108 @@ pub(crate) fn triangle_pair_at<const PERIODIC: bool>(
     f[0].store(corners_of(&t, 0), out0);
     f[1].store(corners_of(&t, 1), out1);
     [cross_of(&x, 0), cross_of(&x, 1)]
+}
+
+/// [`triangle_at`] for four consecutive triangles of the fan around node
+/// `i` at `xi`, one per lane of an [`F4`]: triangle t is (i, fan[t],
+/// fan[t + 1]), its corners go to `own[t]` (i's), `before[t]` (fan[t]'s)
+/// and `after[t]` (fan[t + 1]'s), its cross to `cross[t]` if given (only
+/// some c0 ≠ 0 needs them). Compact arguments, since this is a call: the
+/// same bits as four [`triangle_at`] calls.
+///
+/// Compiled with AVX as a function of its own: inlined into the large move
+/// preview, some AVX intrinsics stayed calls.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn triangle_quad_at<const PERIODIC: bool>(
+    mesh: &Mesh,
+    i: u32,
+    xi: &Vec3,
+    fan: [u32; 5],
+    own: &mut [Corner; 4],
+    before: &mut [Corner; 4],
+    after: &mut [Corner; 4],
+    cross: Option<&mut [Cross; 4]>,
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller guarantees AVX.
+    let pack = |v: [&Vec3; 4]| {
+        let c = |k: usize| unsafe { F4::new([v[0][k], v[1][k], v[2][k], v[3][k]]) };
+        [c(0), c(1), c(2)]
+    };
+    let p = &mesh.pos;
+    let ids: [_; 4] = std::array::from_fn(|t| [i, fan[t], fan[t + 1]]);
+    let xs = fan.map(|n| &p[n as usize]);
+    let pos: [_; 4] = std::array::from_fn(|t| [xi, xs[t], xs[t + 1]]);
+    let rot: [_; 4] = std::array::from_fn(|t| Frame::rotation(ids[t], pos[t]));
+    let rots = rot.map(|(r, _)| r);
+    let at = |k: usize| pack(rot.map(|(_, x)| x[k]));
+    let xu = at(0);
+    // Without a box an edge is a plain difference, lane by lane the
+    // scalar one; a periodic edge takes its minimum image in `Frame::of`.
+    let (e_uv, e_uw) = if PERIODIC {
+        let f: [Frame; 4] = std::array::from_fn(|t| Frame::of::<PERIODIC>(mesh, ids[t], pos[t]));
+        (
+            pack(f.each_ref().map(|f| &f.e_uv)),
+            pack(f.each_ref().map(|f| &f.e_uw)),
+        )
+    } else {
+        (sub3(&at(1), &xu), sub3(&at(2), &xu))
+    };
+    let (t, x) = triangle_lanes::<F4>(&xu, &e_uv, &e_uw, !PERIODIC);
+    // Each corner's six values, from six registers of four lanes to one
+    // corner per lane: a 4 × 4 transpose for the first four, an interleave
+    // with the zero pad for the last two; then stored straight to the
+    // rotated slot (see `Frame::store`). Shuffles only move bits.
+    const TO: [[usize; 3]; 3] = [[0, 1, 2], [1, 2, 0], [2, 0, 1]];
+    let ptr = |c: &mut Corner| c as *mut Corner as *mut f64;
+    let out: [_; 4] =
+        std::array::from_fn(|t| [ptr(&mut own[t]), ptr(&mut before[t]), ptr(&mut after[t])]);
+    for (c, v) in t.iter().enumerate() {
+        let r: [__m256d; 6] = std::array::from_fn(|k| v[k].raw());
+        let (t0, t1) = (
+            _mm256_unpacklo_pd(r[0], r[1]),
+            _mm256_unpackhi_pd(r[0], r[1]),
+        );
+        let (t2, t3) = (
+            _mm256_unpacklo_pd(r[2], r[3]),
+            _mm256_unpackhi_pd(r[2], r[3]),
+        );
+        let (lo, hi) = (
+            _mm256_unpacklo_pd(r[4], r[5]),
+            _mm256_unpackhi_pd(r[4], r[5]),
+        );
+        let heads = [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ];
+        let tails = [
+            _mm256_castpd256_pd128(lo),
+            _mm256_castpd256_pd128(hi),
+            _mm256_extractf128_pd::<1>(lo),
+            _mm256_extractf128_pd::<1>(hi),
+        ];
+        for lane in 0..4 {
+            let dst = out[lane][TO[rots[lane]][c]];
+            // SAFETY: `dst` is a `&mut Corner`: six f64s.
+            unsafe {
+                _mm256_storeu_pd(dst, heads[lane]);
+                _mm_storeu_pd(dst.add(4), tails[lane]);
+            }
+        }
+    }
+    if let Some(xs) = cross {
+        for (lane, xo) in xs.iter_mut().enumerate() {
+            *xo = cross_of(&x, lane);
+        }
+    }
 }
 
 /// Running sum of a node's corners, folded in ring order starting from zero
