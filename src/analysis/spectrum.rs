@@ -636,8 +636,12 @@ pub fn spherical_harmonic_amplitudes(
 /// `l = 6..16`, where `l(l+1)` is off by up to 55 % at 642 nodes
 /// (`lattice_eigenvalue_is_the_meyer_energy_of_a_sphere_mode` below).
 pub fn sphere_mode_eigenvalue(l: usize, wavenumber: Wavenumber) -> f64 {
-    let lf = l as f64;
-    wavenumber.squared((lf * (lf + 1.0)).sqrt())
+    let big_l = (l * (l + 1)) as f64;
+    match wavenumber {
+        // Exactly l(l+1), not the square of its root.
+        Wavenumber::Continuum => big_l,
+        lattice => lattice.squared(big_l.sqrt()),
+    }
 }
 
 /// Mean bond length, in units of the radius, of a triangulated sphere with
