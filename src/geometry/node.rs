@@ -376,11 +376,10 @@ pub(crate) unsafe fn triangle_quad_at<const PERIODIC: bool>(
     // Without a box an edge is a plain difference, lane by lane the
     // scalar one; a periodic edge takes its minimum image in `Frame::of`.
     let (e_uv, e_uw) = if PERIODIC {
-        let f: [Frame; 4] = std::array::from_fn(|t| Frame::of::<PERIODIC>(mesh, ids[t], pos[t]));
-        (
-            pack(f.each_ref().map(|f| &f.e_uv)),
-            pack(f.each_ref().map(|f| &f.e_uw)),
-        )
+        // From the rotated positions above, as `Frame::of` takes them.
+        let edges = |k: usize| rot.map(|(_, x)| edge::<PERIODIC>(mesh, x[0], x[k]));
+        let (uv, uw) = (edges(1), edges(2));
+        (pack(uv.each_ref()), pack(uw.each_ref()))
     } else {
         (sub3(&at(1), &xu), sub3(&at(2), &xu))
     };
