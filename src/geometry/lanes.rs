@@ -89,6 +89,33 @@ pub(crate) use pair_impl::F2;
 #[cfg(target_arch = "x86_64")]
 pub(crate) use quad_impl::F4;
 
+/// `+ − × ÷` and negation for a newtype over one SIMD register, lane by
+/// lane with the given intrinsics (negation flips the sign bits with `xor`
+/// against `set1(−0.0)`, as scalar negation does). Callers state the
+/// `unsafe` contract of their intrinsics (see each type's SAFETY note).
+#[cfg(target_arch = "x86_64")]
+macro_rules! register_arithmetic {
+    ($t:ident: $add:ident, $sub:ident, $mul:ident, $div:ident, $xor:ident, $set1:ident) => {
+        register_arithmetic!(@binary $t: Add add $add, Sub sub $sub, Mul mul $mul, Div div $div);
+        impl Neg for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn neg(self) -> $t {
+                $t(unsafe { $xor(self.0, $set1(-0.0)) })
+            }
+        }
+    };
+    (@binary $t:ident: $($tr:ident $f:ident $op:ident),*) => {
+        $(impl $tr for $t {
+            type Output = $t;
+            #[inline(always)]
+            fn $f(self, o: $t) -> $t {
+                $t(unsafe { $op(self.0, o.0) })
+            }
+        })*
+    };
+}
+
 #[cfg(target_arch = "x86_64")]
 mod pair_impl {
     use super::Lane;
@@ -111,30 +138,7 @@ mod pair_impl {
         }
     }
 
-    macro_rules! binary {
-        ($tr:ident, $f:ident, $op:ident) => {
-            impl $tr for F2 {
-                type Output = F2;
-                #[inline(always)]
-                fn $f(self, o: F2) -> F2 {
-                    F2(unsafe { $op(self.0, o.0) })
-                }
-            }
-        };
-    }
-    binary!(Add, add, _mm_add_pd);
-    binary!(Sub, sub, _mm_sub_pd);
-    binary!(Mul, mul, _mm_mul_pd);
-    binary!(Div, div, _mm_div_pd);
-
-    impl Neg for F2 {
-        type Output = F2;
-        #[inline(always)]
-        fn neg(self) -> F2 {
-            // Flip the sign bits, as scalar negation does.
-            F2(unsafe { _mm_xor_pd(self.0, _mm_set1_pd(-0.0)) })
-        }
-    }
+    register_arithmetic!(F2: _mm_add_pd, _mm_sub_pd, _mm_mul_pd, _mm_div_pd, _mm_xor_pd, _mm_set1_pd);
 
     impl Lane for F2 {
         type Mask = __m128d;
@@ -224,30 +228,7 @@ mod quad_impl {
         }
     }
 
-    macro_rules! binary {
-        ($tr:ident, $f:ident, $op:ident) => {
-            impl $tr for F4 {
-                type Output = F4;
-                #[inline(always)]
-                fn $f(self, o: F4) -> F4 {
-                    F4(unsafe { $op(self.0, o.0) })
-                }
-            }
-        };
-    }
-    binary!(Add, add, _mm256_add_pd);
-    binary!(Sub, sub, _mm256_sub_pd);
-    binary!(Mul, mul, _mm256_mul_pd);
-    binary!(Div, div, _mm256_div_pd);
-
-    impl Neg for F4 {
-        type Output = F4;
-        #[inline(always)]
-        fn neg(self) -> F4 {
-            // Flip the sign bits, as scalar negation does.
-            F4(unsafe { _mm256_xor_pd(self.0, _mm256_set1_pd(-0.0)) })
-        }
-    }
+    register_arithmetic!(F4: _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_div_pd, _mm256_xor_pd, _mm256_set1_pd);
 
     impl Lane for F4 {
         type Mask = __m256d;
