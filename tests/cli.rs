@@ -176,7 +176,7 @@ fn render_writes_a_png_and_a_section_from_an_egg() {
     let d = tmp("render");
     let egg = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/cpp-flippy-eggs/n3_squashed_sphere.json"
+        "/tests/fixtures/cpp/n3_squashed_sphere.json"
     );
     let png = d.join("shape.png");
     let out = flippy()

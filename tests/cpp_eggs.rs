@@ -9,7 +9,7 @@ use flippy::mesh::Vec3;
 
 fn fixture(name: &str) -> String {
     let p = format!(
-        "{}/../shared/reference/cpp-flippy-eggs/{name}",
+        "{}/tests/fixtures/cpp/{name}",
         env!("CARGO_MANIFEST_DIR")
     );
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{p}: {e}"))

@@ -682,11 +682,11 @@ mod tests {
 
     const N3: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/cpp-flippy-eggs/n3_squashed_sphere.json"
+        "/tests/fixtures/cpp/n3_squashed_sphere.json"
     );
     const N7: &str = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/reference/cpp-flippy-eggs/n7_biconcave_2000_sweeps.json"
+        "/tests/fixtures/cpp/n7_biconcave_2000_sweeps.json"
     );
 
     fn read(path: &str) -> String {
