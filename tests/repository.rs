@@ -69,7 +69,7 @@ fn offences(rel: &Path, text: &str) -> Vec<String> {
     // A string literal that starts by climbing (a quote, a slash, two dots),
     // meant to be appended to a base
     // such as CARGO_MANIFEST_DIR or the working directory.
-    let climbing_literal = ["\"", "/.."].concat();
+    let climbing_literal = ["\"/", ".."].concat();
     let depth = rel.components().count() - 1;
     let mut found = Vec::new();
     for (n, line) in text.lines().enumerate() {
@@ -125,6 +125,7 @@ fn the_check_itself_sees_what_it_forbids() {
     assert!(!offences(Path::new("src/io/egg.rs"), &manifest).is_empty());
     // Inside the repository is fine: docs/x.md linking ../README.md.
     assert!(offences(Path::new("docs/x.md"), "[r](../README.md)").is_empty());
-    assert!(!offences(Path::new("docs/x.md"), "[r](../../x.md)").is_empty());
+    let above = ["[r](../", "../x.md)"].concat();
+    assert!(!offences(Path::new("docs/x.md"), &above).is_empty());
     assert!(offences(Path::new("a.rs"), "let x = a..b; let y = [0..3];").is_empty());
 }
