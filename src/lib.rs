@@ -1,17 +1,26 @@
 //! flippy — dynamically triangulated membrane Monte Carlo driven by Rhai scripts.
 //!
-//! Layers (data flows one way): [`mesh`] (connectivity, flips) → [`geometry`]
-//! (discrete geometry kept current) → [`energy`] (native terms, ΔE) → [`mc`]
-//! (Metropolis updaters, using [`spatial`] for self-avoidance); [`io`] and
-//! [`analysis`] read and write; [`script`] exposes all of it to Rhai and
-//! [`cli`] to the command line.
+//! This crate is the command line ([`cli`]) and a facade that re-exports the
+//! workspace's library crates under their historical paths:
+//! [`mesh`], [`geometry`], [`energy`], [`mc`], [`spatial`] (flippy-core, the
+//! engine); [`io`] (flippy-io, plus flippy-plot's `render`); [`analysis`]
+//! (flippy-analysis, plus flippy-experiments); [`script`] (flippy-script).
+//! docs/ARCHITECTURE.md draws the crate graph.
 
-pub mod analysis;
 pub mod cli;
-pub mod energy;
-pub mod geometry;
-pub mod io;
-pub mod mc;
-pub mod mesh;
-pub mod script;
-pub mod spatial;
+
+pub use flippy_core::{energy, geometry, mc, mesh, spatial};
+pub use flippy_script as script;
+
+/// File formats (flippy-io) and pictures (flippy-plot's [`render`](flippy_plot::render)).
+pub mod io {
+    pub use flippy_io::*;
+    pub use flippy_plot::render;
+}
+
+/// Analysis (flippy-analysis) and the experiments that drive the updater
+/// (flippy-experiments).
+pub mod analysis {
+    pub use flippy_analysis::*;
+    pub use flippy_experiments::{demo, planar_run, quenched, stability};
+}

@@ -2,7 +2,7 @@
 
 pub mod bench;
 pub mod bench_needs;
-pub mod chart;
+pub use flippy_experiments::chart;
 pub mod check;
 pub mod render;
 pub mod repl;

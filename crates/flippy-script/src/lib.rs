@@ -22,6 +22,18 @@ pub mod overrides;
 mod progress;
 pub mod user;
 
+// The modules were written as parts of one crate (`crate::mesh::…`,
+// `crate::io::…`); these private aliases keep those paths valid.
+use flippy_core::{energy, geometry, mc, mesh, spatial};
+mod io {
+    pub use flippy_io::*;
+    pub use flippy_plot::render;
+}
+mod analysis {
+    pub use flippy_analysis::*;
+    pub use flippy_experiments::planar_run;
+}
+
 use rhai::{Engine, EvalAltResult, Position, Scope, AST};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};

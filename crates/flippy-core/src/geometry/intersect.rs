@@ -1,5 +1,5 @@
 //! Triangle–triangle intersection predicates, shared by the whole-mesh
-//! self-intersection test ([`crate::analysis::intersect`]) and the
+//! self-intersection test ([`crate::self_intersect`]) and the
 //! updater's strict self-avoidance ([`crate::mc`]): one copy, so the two
 //! decide every pair alike.
 //!

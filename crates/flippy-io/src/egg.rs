@@ -680,17 +680,17 @@ fn edit_distance(a: &str, b: &str) -> usize {
 mod tests {
     use super::*;
 
-    const N3: &str = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/cpp/n3_squashed_sphere.json"
-    );
-    const N7: &str = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/fixtures/cpp/n7_biconcave_2000_sweeps.json"
-    );
+    // The C++ eggs are the workspace's fixtures (shared with tests/cpp_eggs.rs).
+    const N3: &str = "tests/fixtures/cpp/n3_squashed_sphere.json";
+    const N7: &str = "tests/fixtures/cpp/n7_biconcave_2000_sweeps.json";
 
+    /// A fixture, by its path from the workspace root (two levels above this crate).
     fn read(path: &str) -> String {
-        std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"))
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .ancestors()
+            .nth(2)
+            .unwrap();
+        std::fs::read_to_string(root.join(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
     }
 
     /// A closed tetrahedron with only the required fields, one node per line.

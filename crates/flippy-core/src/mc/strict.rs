@@ -197,8 +197,8 @@ impl Strict {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::intersect::self_intersections;
     use crate::mesh::{icosphere, icosphere_radius_for_bond, planar_patch};
+    use crate::self_intersect::self_intersections;
     use rand::{Rng, SeedableRng};
     use rand_xoshiro::Xoshiro256PlusPlus;
 

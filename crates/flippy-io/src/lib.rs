@@ -5,9 +5,18 @@
 //! - [`vtk`], [`ply`], [`obj`]: meshes for viewers (PLY and OBJ can be read back);
 //! - [`csv`]: per-sweep traces;
 //! - [`atomic`]: write-to-temp-then-rename, used by every writer that touches disk;
-//! - [`json`]: the strict, exact JSON reader under [`egg`].
+//! - [`json`]: the strict, exact JSON reader under [`egg`];
+//! - [`checkpoint`]: the updater's whole state, for resuming bit for bit.
+//!
+//! Pictures are flippy-plot's.
 
 use std::fmt;
+
+// The modules were written as parts of one crate (`crate::mesh::…`,
+// `crate::io::…`); these private aliases keep those paths valid.
+#[cfg(test)]
+use crate as io;
+use flippy_core::{energy, geometry, mc, mesh};
 
 pub mod atomic;
 pub mod checkpoint;
@@ -16,7 +25,6 @@ pub mod egg;
 pub mod json;
 pub mod obj;
 pub mod ply;
-pub mod render;
 pub mod vtk;
 
 /// A triangle mesh as plain data: vertex positions and 0-based triangles.

@@ -1,0 +1,19 @@
+//! flippy-analysis — analysis on plain data: statistics of time series,
+//! fluctuation spectra, exact reference shapes (spheroids, axisymmetric
+//! vesicles), principal axes, and (re-exported from flippy-core) the
+//! self-intersection test. What drives the updater lives in flippy-experiments.
+
+pub mod axisymmetric;
+pub use flippy_core::self_intersect as intersect;
+pub mod shape;
+pub mod spectrum;
+pub mod spheroid;
+pub mod stats;
+#[cfg(test)]
+mod test_rng;
+
+// The modules were written as parts of one crate (`crate::mesh::…`,
+// `crate::analysis::…`); these private aliases keep those paths valid.
+#[cfg(test)]
+use crate as analysis;
+use flippy_core::{geometry, mesh};

@@ -1,0 +1,17 @@
+//! flippy-core — the engine of dynamically triangulated membrane Monte Carlo,
+//! usable from Rust alone: no file I/O, no scripting, no command line, no plotting.
+//!
+//! Layers (data flows one way): [`mesh`] (connectivity, flips) → [`geometry`]
+//! (discrete geometry kept current) → [`energy`] (native terms, ΔE) → [`mc`]
+//! (Metropolis updaters, using [`spatial`] for self-avoidance). The hot loop
+//! (one attempted move or flip: mc → energy → geometry) stays inside this crate,
+//! so crate boundaries never sit on it. [`self_intersect`] is the whole-mesh
+//! self-intersection test, on the same pair predicates as the updater's strict
+//! self-avoidance. The state is serde-serializable, for checkpoints.
+
+pub mod energy;
+pub mod geometry;
+pub mod mc;
+pub mod mesh;
+pub mod self_intersect;
+pub mod spatial;

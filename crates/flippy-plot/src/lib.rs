@@ -1,0 +1,5 @@
+//! flippy-plot — pictures, on plain data (positions, triangles, series): the
+//! shaded mesh render, cross-sections, trace plots and log-log charts, as SVG
+//! and PNG. Depends on no other flippy crate.
+
+pub mod render;
