@@ -7,6 +7,8 @@
 //! (flippy-analysis, plus flippy-experiments); [`script`] (flippy-script).
 //! docs/ARCHITECTURE.md draws the crate graph.
 
+#![warn(missing_docs)]
+
 pub mod cli;
 
 pub use flippy_core::{energy, geometry, mc, mesh, spatial};

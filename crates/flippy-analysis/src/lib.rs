@@ -3,6 +3,8 @@
 //! vesicles), principal axes, and (re-exported from flippy-core) the
 //! self-intersection test. What drives the updater lives in flippy-experiments.
 
+#![warn(missing_docs)]
+
 pub mod axisymmetric;
 pub use flippy_core::self_intersect as intersect;
 pub mod shape;

@@ -9,6 +9,8 @@
 //! self-intersection test, on the same pair predicates as the updater's strict
 //! self-avoidance. The state is serde-serializable, for checkpoints.
 
+#![warn(missing_docs)]
+
 pub mod energy;
 pub mod geometry;
 pub mod mc;

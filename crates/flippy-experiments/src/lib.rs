@@ -2,6 +2,8 @@
 //! references: the paper's demo scene, planar runs and their spectra, quenched
 //! (frozen) surfaces, the stability suite and the accuracy chart.
 
+#![warn(missing_docs)]
+
 pub mod chart;
 pub mod demo;
 pub mod planar_run;

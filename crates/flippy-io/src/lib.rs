@@ -10,6 +10,8 @@
 //!
 //! Pictures are flippy-plot's.
 
+#![warn(missing_docs)]
+
 use std::fmt;
 
 // The modules were written as parts of one crate (`crate::mesh::…`,

@@ -2,6 +2,8 @@
 //! registered, a run context (output directory, seed override, checkpoints,
 //! interrupts), and error reports that show file, line, column and source.
 
+#![warn(missing_docs)]
+
 mod api_analysis;
 pub mod api_docs;
 mod api_spectrum;
