@@ -201,7 +201,7 @@ struct Bin {
 /// The standard error is `sd/√count` over all (mode, snapshot) entries of a bin,
 /// which assumes the snapshots are independent: sample more rarely than the slowest
 /// mode's correlation time (long wavelengths relax slowest), or check with
-/// [`crate::analysis::stats::block_average`] on one mode's time series. A bin with a
+/// [`crate::stats::block_average`] on one mode's time series. A bin with a
 /// single entry reports `std_error = mean`, the value for a Gaussian mode (whose
 /// `|h_q|²` is exponentially distributed).
 #[derive(Debug, Clone)]

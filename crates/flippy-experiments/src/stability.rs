@@ -10,7 +10,7 @@
 //! and 2 l_min on stiff and floppy deflated vesicles, and with strict
 //! self-avoidance (`McParams::strict_self_avoidance`) at 1.7. Each report records non-finite values, spikes
 //! (the largest |K_i|·l_min seen), self-intersections found by the
-//! independent triangle–triangle test of [`super::intersect`], the largest
+//! independent triangle–triangle test of [`flippy_analysis::intersect`], the largest
 //! relative drift of the kept totals against a recompute from scratch, mesh
 //! validity and the valence range.
 //!
