@@ -57,6 +57,53 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         max_operations: u64,
     },
+    /// Run a script over a grid of --set values and seed replicates, on all cores.
+    #[command(
+        after_help = "Examples:\n  flippy ensemble scripts/biconcave.rhai --grid KAPPA=10,20,40 --seeds 4 --set SWEEPS=5000 --out ens\n  flippy ensemble scripts/biconcave.rhai --grid DEFLATION=0.5:0.95:10 --jobs 2 --out shapes\n  flippy ensemble scripts/biconcave.rhai --grid KAPPA=10,20,40 --seeds 4 --out ens --member 3\n\nEach member is `flippy run SCRIPT --set … --seed S --out DIR/<member>`; its seed hashes the base\nseed, its --set values and its replicate number. Writes DIR/manifest.json, DIR/summary.csv (what\nthe script passes to report(#{…})) and one directory per member (its files, member.json, log.txt).\nRerunning the command skips finished members and resumes stopped ones; --extend adds members.\nExit: 0 done, 1 a member failed, 2 bad input, 75 stopped by --max-time/SIGUSR1, 130/143 by SIGINT/SIGTERM."
+    )]
+    Ensemble {
+        /// The .rhai script.
+        script: PathBuf,
+        /// A grid axis: NAME=v1,v2,… or NAME=a:b:n (n values from a to b); several form their product.
+        #[arg(long = "grid", value_name = "NAME=VALUES")]
+        grids: Vec<String>,
+        /// Override a constant in every member.
+        #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_set)]
+        sets: Vec<(String, String)>,
+        /// Replicates (seeds) per grid point.
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
+        /// Base seed that member seeds are hashed from.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Output directory (one subdirectory per member).
+        #[arg(long, default_value = "out/ensemble")]
+        out: PathBuf,
+        /// Members run at once (default: all cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Each member writes a checkpoint every N sweeps (and on a stop).
+        #[arg(long, value_name = "N", default_value_t = 1000)]
+        checkpoint_every: u64,
+        /// Stop cleanly after this long (e.g. 90s, 45m, 11h30m); rerun to continue.
+        #[arg(long, value_name = "DURATION")]
+        max_time: Option<String>,
+        /// Accept a grid or seed list that is a superset of the earlier one.
+        #[arg(long)]
+        extend: bool,
+        /// Run only member K (0-based, as listed by --list), e.g. a job-array task.
+        #[arg(long, value_name = "K")]
+        member: Option<usize>,
+        /// Rerun members that failed before (they are skipped otherwise).
+        #[arg(long)]
+        retry_failed: bool,
+        /// List the members (index, directory, seed, command) and run nothing.
+        #[arg(long)]
+        list: bool,
+        /// No progress output.
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// Interactive session (reads piped standard input when it is not a terminal).
     #[command(
         after_help = "Examples:\n  flippy repl\n  flippy repl scripts/biconcave.rhai\n  printf 'let m = icosphere(3, 10.0);\\nprint(m.nodes);\\n' | flippy repl"
@@ -198,6 +245,38 @@ fn main() -> ExitCode {
             };
             cli::run::run(cli::run::RunArgs { script, sets, opts })
         }
+        Command::Ensemble {
+            script,
+            grids,
+            sets,
+            seeds,
+            seed,
+            out,
+            jobs,
+            checkpoint_every,
+            max_time,
+            extend,
+            member,
+            retry_failed,
+            list,
+            quiet,
+        } => cli::ensemble::ensemble(cli::ensemble::EnsembleArgs {
+            script,
+            grids,
+            sets,
+            seeds,
+            seed,
+            out,
+            jobs,
+            checkpoint_every,
+            max_time,
+            extend,
+            member,
+            retry_failed,
+            list,
+            quiet,
+            command_line: std::env::args().collect(),
+        }),
         Command::Repl { script, out } => cli::repl::repl(script, out),
         Command::Check { paths, out } => cli::check::check(&paths, &out),
         Command::Bench {

@@ -1,9 +1,10 @@
-//! Command-line entry points behind `flippy run | repl | check | bench | render | chart`.
+//! Command-line entry points behind `flippy run | ensemble | repl | check | bench | render | chart`.
 
 pub mod bench;
 pub mod bench_needs;
 pub mod chart;
 pub mod check;
+pub mod ensemble;
 pub mod render;
 pub mod repl;
 pub mod run;

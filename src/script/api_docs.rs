@@ -117,6 +117,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("plot_trace", "plot_trace(mc, path [, title])", "SVG/PNG plot of the trace"),
     ("plot_series", "plot_series(path, #{x: [...], series: #{name: [...]}, x_label, title, layout})", "SVG/PNG plot of any series, one panel each (layout: \"panels\", default) or all on one set of axes with a legend (\"shared\")"),
     ("out_dir", "out_dir()", "the output directory"),
+    ("report", "report(#{name: number or [numbers], ...})", "record results in report.json under the output directory (merged over calls; `flippy ensemble` puts them in summary.csv, a series as its block-averaged mean and standard error)"),
     // analysis
     ("mean", "mean(array)", "arithmetic mean"),
     ("autocorrelation_time", "autocorrelation_time(array)", "integrated autocorrelation time τ (Sokal window; 0.5 = uncorrelated)"),

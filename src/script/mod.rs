@@ -14,11 +14,13 @@ mod api_io;
 mod api_mc;
 mod api_mesh;
 mod api_misc;
+mod api_report;
 mod api_terms;
 pub mod convert;
 pub mod handles;
 pub mod lower;
 pub mod overrides;
+pub use api_report::REPORT_FILE;
 mod progress;
 pub mod user;
 
@@ -27,14 +29,28 @@ use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::{Rc, Weak};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// Set by the Ctrl-C / SIGTERM handler; checked between sweeps and by the
 /// engine's progress hook, so a long loop stops with the state intact.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-/// Whether an interrupt is pending (and clear it).
+/// Whether an interrupt is pending (and clear it). On a thread given a stop
+/// flag ([`set_thread_stop_flag`], an ensemble member) the flag is read and
+/// left set, so every member of the ensemble sees one stop request.
 pub fn take_interrupt() -> bool {
+    if let Some(flag) = STOP_FLAG.with(|f| f.borrow().clone()) {
+        return flag.load(Ordering::SeqCst);
+    }
     INTERRUPTED.swap(false, Ordering::SeqCst)
+}
+
+/// Make this thread's runs stop when `flag` is raised (instead of consuming
+/// the process-wide [`INTERRUPTED`], which only one thread would see), and
+/// send this thread's notices to `log` instead of stderr. `None` restores both.
+pub fn set_thread_stop_flag(flag: Option<Arc<AtomicBool>>, log: Option<std::fs::File>) {
+    STOP_FLAG.with(|f| *f.borrow_mut() = flag);
+    NOTICE_LOG.with(|f| *f.borrow_mut() = log);
 }
 
 thread_local! {
@@ -43,6 +59,10 @@ thread_local! {
     /// interrupt to the check after the sweep, so a run stops on a sweep
     /// boundary and its checkpoint resumes bit for bit.
     static IN_UPDATER: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    /// The stop flag of an ensemble member running on this thread.
+    static STOP_FLAG: RefCell<Option<Arc<AtomicBool>>> = const { RefCell::new(None) };
+    /// Where this thread's notices go (an ensemble member's log), if not stderr.
+    static NOTICE_LOG: RefCell<Option<std::fs::File>> = const { RefCell::new(None) };
 }
 
 /// Run `f` with the progress hook's interrupt check deferred (see `IN_UPDATER`).
@@ -131,7 +151,15 @@ impl Ctx {
     pub fn notice(&self, msg: String) {
         let mut n = self.notices.borrow_mut();
         if !n.contains(&msg) {
-            eprintln!("{msg}");
+            let logged = NOTICE_LOG.with(|f| {
+                f.borrow_mut()
+                    .as_mut()
+                    .map(|file| std::io::Write::write_all(file, format!("{msg}\n").as_bytes()))
+                    .is_some()
+            });
+            if !logged {
+                eprintln!("{msg}");
+            }
             n.push(msg);
         }
     }
@@ -185,6 +213,7 @@ impl ScriptHost {
         api_analysis::register(&mut engine, &ctx);
         api_spectrum::register(&mut engine);
         api_terms::register(&mut engine);
+        api_report::register(&mut engine, &ctx);
         ScriptHost { engine, ctx }
     }
 

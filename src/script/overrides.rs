@@ -56,6 +56,28 @@ pub fn declared_consts(source: &str) -> Vec<(usize, (String, String))> {
     out
 }
 
+/// The canonical text of `--set NAME=VALUE` for this script: the literal the
+/// override writes (so `10` and `10.0` for a float constant are one value),
+/// unquoted for string constants. Ensembles hash it into member seeds.
+pub fn canonical_value(source: &str, name: &str, value: &str) -> Result<String, String> {
+    let declared = declared_consts(source);
+    let Some((_, (_, old))) = declared.iter().find(|(_, n)| n.0 == name) else {
+        let names: Vec<&str> = declared.iter().map(|(_, n)| n.0.as_str()).collect();
+        return Err(format!(
+            "{name}: the script declares no top-level `const {name}`; its constants are: {}",
+            if names.is_empty() {
+                "(none)".to_string()
+            } else {
+                names.join(", ")
+            }
+        ));
+    };
+    if old.starts_with('"') {
+        return Ok(value.to_string());
+    }
+    literal_for(old, value).map_err(|e| format!("{name}={value}: {e}"))
+}
+
 fn literal_for(old: &str, value: &str) -> Result<String, String> {
     let old_is_str = old.starts_with('"');
     let old_is_bool = old == "true" || old == "false";
