@@ -8,6 +8,7 @@
 //! --checkpoint-every N` writes there, plus `member.json` (status) and
 //! `log.txt` (its printed lines).
 
+pub mod exchange;
 pub mod manifest;
 pub mod runner;
 pub mod spec;
