@@ -132,9 +132,10 @@ enum Command {
         after_help = "Examples:\n  flippy bench biconcave --n-triang 7 --sweeps 2000\n  flippy bench biconcave --energy all\n  flippy bench needs --sweeps 1000"
     )]
     Bench {
-        /// Which benchmark: biconcave (the paper's demo scene), or needs (the
-        /// demo with bending-free energies, computing only area and volume).
-        #[arg(value_parser = ["biconcave", "needs"])]
+        /// Which benchmark: biconcave (the paper's demo scene), needs (the
+        /// demo with bending-free energies, computing only area and volume), or
+        /// ensemble (independent demo members on 1 and on 2 worker threads).
+        #[arg(value_parser = ["biconcave", "needs", "ensemble"])]
         which: String,
         /// Mesh level n_triang.
         #[arg(long, default_value_t = 7)]
@@ -287,7 +288,9 @@ fn main() -> ExitCode {
             energy,
             strict,
         } => {
-            if which == "needs" {
+            if which == "ensemble" {
+                cli::bench_ensemble::ensemble_command(n_triang, sweeps, seed)
+            } else if which == "needs" {
                 cli::bench_needs::needs_command(n_triang, sweeps, seed)
             } else {
                 cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict)

@@ -1,6 +1,7 @@
 //! Command-line entry points behind `flippy run | ensemble | repl | check | bench | render | chart`.
 
 pub mod bench;
+pub mod bench_ensemble;
 pub mod bench_needs;
 pub mod chart;
 pub mod check;
