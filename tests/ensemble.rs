@@ -205,6 +205,11 @@ fn a_failing_member_is_recorded_and_the_others_finish() {
         &["--grid", "FAIL=0,1,2", "--out", "o", "--retry-failed"],
     );
     assert!(text(&retry).contains("2 to run"), "{}", text(&retry));
+    // A job-array task's exit code is its own member's: member 0 is done.
+    let task = ensemble(&d, &["--grid", "FAIL=0,1,2", "--out", "o", "--member", "0"]);
+    assert_eq!(task.status.code(), Some(0), "{}", text(&task));
+    let task = ensemble(&d, &["--grid", "FAIL=0,1,2", "--out", "o", "--member", "1"]);
+    assert_eq!(task.status.code(), Some(1), "{}", text(&task));
 }
 
 #[test]

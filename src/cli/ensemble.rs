@@ -506,14 +506,18 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
         let first = m.message.as_deref().unwrap_or("").lines().next();
         println!("  failed {}: {}", m.dir, first.unwrap_or(""));
     }
-    let relevant_left = match args.member {
-        Some(k) => manifest.members[k].status != Status::Done,
-        None => left > 0,
+    // With --member K (a job-array task) the exit code is member K's alone.
+    let (relevant_left, relevant_failed) = match args.member {
+        Some(k) => (
+            manifest.members[k].status != Status::Done,
+            manifest.members[k].status == Status::Failed,
+        ),
+        None => (left > 0, n_failed > 0),
     };
     Ok(match stop_reason {
         Some("SIGINT") => 130,
         Some("SIGTERM") => 143,
-        _ if n_failed > 0 => 1,
+        _ if relevant_failed => 1,
         Some(_) if relevant_left => 75,
         _ => 0,
     })
