@@ -5,11 +5,14 @@
 //! [`mesh`], [`geometry`], [`energy`], [`mc`], [`spatial`] (flippy-core, the
 //! engine); [`io`] (flippy-io, plus flippy-plot's `render`); [`analysis`]
 //! (flippy-analysis, plus flippy-experiments); [`script`] (flippy-script).
+//! [`ensemble`] runs many members of a script at once (parameter sweeps,
+//! seed ensembles) and holds replica exchange.
 //! docs/ARCHITECTURE.md draws the crate graph.
 
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod ensemble;
 
 pub use flippy_core::{energy, geometry, mc, mesh, spatial};
 pub use flippy_script as script;

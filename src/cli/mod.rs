@@ -1,9 +1,11 @@
-//! Command-line entry points behind `flippy run | repl | check | bench | render | chart`.
+//! Command-line entry points behind `flippy run | ensemble | repl | check | bench | render | chart`.
 
 pub mod bench;
+pub mod bench_ensemble;
 pub mod bench_needs;
 pub use flippy_experiments::chart;
 pub mod check;
+pub mod ensemble;
 pub mod render;
 pub mod repl;
 pub mod run;
