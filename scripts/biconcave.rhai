@@ -19,6 +19,7 @@ const DEFLATION = 0.6;     // target volume / initial sphere volume
 const KT = 1.0;            // temperature (0 = pure energy descent)
 const SEED = 42;
 const EVERY = 1000;        // trace / report interval in sweeps
+const FRAME_EVERY = 5000;  // sweeps between frames of the ParaView time series
 
 let mesh = icosphere(N_TRIANG, icosphere_radius(N_TRIANG, BOND0 * L_MIN));
 let A0 = mesh.area;
@@ -30,6 +31,8 @@ let energy = helfrich(#{ kappa: KAPPA })
            + volume_constraint(#{ k: K_V, target: DEFLATION * V0 });
 
 let mc = metropolis(mesh, energy, #{ kT: KT, l_min: L_MIN, l_max: L_MAX, step: L_MIN / 8.0, seed: SEED });
+// biconcave_traj.pvd + biconcave_traj/*.vtu: open the .pvd in ParaView to play the run.
+trajectory(mc, "biconcave_traj", #{ every: FRAME_EVERY });
 
 mc.run(SWEEPS, EVERY, |mc| {
     let m = mc.mesh;

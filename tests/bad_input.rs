@@ -500,7 +500,7 @@ fn catalogue() -> Vec<Case> {
         Case::load("ply_quad", "m.ply", format!("{PLY_HEADER}0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 3 2\n").into_bytes(), "load_ply", &["m.ply: line 14: face 0 has 4 vertices"]),
         Case::load("ply_index_out_of_range", "m.ply", format!("{PLY_HEADER}0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 9\n").into_bytes(), "load_ply", &["face 0 refers to vertex 9, but there are only 4 vertices"]),
         // Used to fail on reading the file ("stream did not contain valid UTF-8").
-        Case::load("ply_binary", "m.ply", binary_ply(), "load_ply", &["m.ply: line 2: binary PLY not supported"]),
+        Case::load("ply_binary", "m.ply", binary_ply(), "load_ply", &["m.ply: 1 byte of unexpected data after the last element"]),
         // ---- command line ----
         Case::cli("unknown_flag", &["run", "{script}", "--frobnicate"], &["unexpected argument '--frobnicate'"]),
         Case::cli("set_without_equals", &["run", "{script}", "--set", "N", "--out", "{out}"], &["expected NAME=VALUE, got `N`"]),

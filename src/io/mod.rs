@@ -2,7 +2,8 @@
 //! nothing here depends on the engine's `Mesh`.
 //!
 //! - [`egg`]: the C++ flippy's egg JSON, read and written losslessly;
-//! - [`vtk`], [`ply`], [`obj`]: meshes for viewers (PLY and OBJ can be read back);
+//! - [`vtk`], [`vtu`], [`ply`], [`obj`]: meshes for viewers (PLY, ASCII or binary, and
+//!   OBJ can be read back); [`vtu`] also writes `.pvd` time series;
 //! - [`csv`]: per-sweep traces;
 //! - [`atomic`]: write-to-temp-then-rename, used by every writer that touches disk;
 //! - [`json`]: the strict, exact JSON reader under [`egg`].
@@ -18,6 +19,7 @@ pub mod obj;
 pub mod ply;
 pub mod render;
 pub mod vtk;
+pub mod vtu;
 
 /// A triangle mesh as plain data: vertex positions and 0-based triangles.
 pub type TriMesh = (Vec<[f64; 3]>, Vec<[u32; 3]>);

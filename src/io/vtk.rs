@@ -1,19 +1,25 @@
-//! Legacy VTK polydata (ASCII) output, for ParaView and VisIt.
+//! Legacy VTK (ASCII) output, for ParaView, VisIt and meshio.
 //!
 //! One file holds the points, the triangles, and any number of per-node scalar and
-//! vector arrays (curvature, area, energy, tags). The legacy format is chosen over
-//! `.vtu` because it is plain text that every VTK reader still accepts and that a
-//! person can inspect; files are small at membrane sizes. Doubles are written in
-//! their shortest round-trip form, so nothing is lost.
+//! vector arrays (curvature, area, energy, tags). The dataset is an
+//! `UNSTRUCTURED_GRID` of triangle cells (VTK cell type 5) rather than `POLYDATA`:
+//! every reader of the legacy format takes an unstructured grid, while some (meshio
+//! among them) do not read polydata. The legacy format is kept beside the XML `.vtu`
+//! ([`super::vtu`]) because it is plain text that a person can inspect; files are
+//! small at membrane sizes. Doubles are written in their shortest round-trip form,
+//! so nothing is lost.
 
 use std::collections::HashSet;
 use std::fmt::Write;
 
 use super::{check_mesh, FormatError};
 
-/// Builds a legacy VTK polydata file: `POINTS`, `POLYGONS`, then `POINT_DATA` with
-/// one `SCALARS` block per `point_data` entry and one `VECTORS` block per
-/// `vector_data` entry.
+/// VTK's cell type number for a linear triangle.
+pub(crate) const VTK_TRIANGLE: u8 = 5;
+
+/// Builds a legacy VTK unstructured grid: `POINTS`, `CELLS` and `CELL_TYPES`
+/// (one triangle per cell), then `POINT_DATA` with one `SCALARS` block per
+/// `point_data` entry and one `VECTORS` block per `vector_data` entry.
 ///
 /// Fails if an array name is empty, contains whitespace or non-ASCII characters
 /// (VTK splits on whitespace), or repeats; if an array's length differs from the
@@ -26,7 +32,50 @@ pub fn vtk_string(
     vector_data: &[(&str, &[[f64; 3]])],
 ) -> Result<String, FormatError> {
     check_mesh(positions, triangles)?;
+    check_point_data(positions.len(), point_data, vector_data)?;
     let n = positions.len();
+    let n_arrays = point_data.len() + vector_data.len();
+    // Roughly 60 bytes per point and per triangle; avoids repeated reallocation.
+    let mut s = String::with_capacity(64 * (n + triangles.len()) * (1 + n_arrays) + 256);
+    s.push_str("# vtk DataFile Version 3.0\nflippy membrane\nASCII\nDATASET UNSTRUCTURED_GRID\n");
+    // Writing to a String cannot fail, hence the ignored fmt::Results below.
+    let _ = writeln!(s, "POINTS {n} double");
+    for [x, y, z] in positions {
+        let _ = writeln!(s, "{x:?} {y:?} {z:?}");
+    }
+    let _ = writeln!(s, "CELLS {} {}", triangles.len(), 4 * triangles.len());
+    for [a, b, c] in triangles {
+        let _ = writeln!(s, "3 {a} {b} {c}");
+    }
+    let _ = writeln!(s, "CELL_TYPES {}", triangles.len());
+    for _ in triangles {
+        let _ = writeln!(s, "{VTK_TRIANGLE}");
+    }
+    if n_arrays > 0 {
+        let _ = writeln!(s, "POINT_DATA {n}");
+    }
+    for (name, values) in point_data {
+        let _ = writeln!(s, "SCALARS {name} double 1\nLOOKUP_TABLE default");
+        for x in values.iter() {
+            let _ = writeln!(s, "{x:?}");
+        }
+    }
+    for (name, values) in vector_data {
+        let _ = writeln!(s, "VECTORS {name} double");
+        for [x, y, z] in values.iter() {
+            let _ = writeln!(s, "{x:?} {y:?} {z:?}");
+        }
+    }
+    Ok(s)
+}
+
+/// Checks per-node arrays for any VTK writer: valid, distinct names, one value
+/// per point, all finite.
+pub(crate) fn check_point_data(
+    n: usize,
+    point_data: &[(&str, &[f64])],
+    vector_data: &[(&str, &[[f64; 3]])],
+) -> Result<(), FormatError> {
     let mut names = HashSet::new();
     let arrays = point_data
         .iter()
@@ -61,35 +110,7 @@ pub fn vtk_string(
             )));
         }
     }
-
-    // Roughly 60 bytes per point and per triangle; avoids repeated reallocation.
-    let mut s = String::with_capacity(64 * (n + triangles.len()) * (1 + names.len()) + 256);
-    s.push_str("# vtk DataFile Version 3.0\nflippy membrane\nASCII\nDATASET POLYDATA\n");
-    // Writing to a String cannot fail, hence the ignored fmt::Results below.
-    let _ = writeln!(s, "POINTS {n} double");
-    for [x, y, z] in positions {
-        let _ = writeln!(s, "{x:?} {y:?} {z:?}");
-    }
-    let _ = writeln!(s, "POLYGONS {} {}", triangles.len(), 4 * triangles.len());
-    for [a, b, c] in triangles {
-        let _ = writeln!(s, "3 {a} {b} {c}");
-    }
-    if !names.is_empty() {
-        let _ = writeln!(s, "POINT_DATA {n}");
-    }
-    for (name, values) in point_data {
-        let _ = writeln!(s, "SCALARS {name} double 1\nLOOKUP_TABLE default");
-        for x in values.iter() {
-            let _ = writeln!(s, "{x:?}");
-        }
-    }
-    for (name, values) in vector_data {
-        let _ = writeln!(s, "VECTORS {name} double");
-        for [x, y, z] in values.iter() {
-            let _ = writeln!(s, "{x:?} {y:?} {z:?}");
-        }
-    }
-    Ok(s)
+    Ok(())
 }
 
 /// VTK array names are single whitespace-free tokens; ASCII keeps every reader happy.
@@ -144,14 +165,15 @@ mod tests {
             &[("curvature", &curv)],
         )
         .unwrap();
-        assert!(text.starts_with("# vtk DataFile Version 3.0\nflippy membrane\nASCII\nDATASET POLYDATA\nPOINTS 4 double\n"));
+        assert!(text.starts_with("# vtk DataFile Version 3.0\nflippy membrane\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 4 double\n"));
         let s = sections(&text);
         let heads: Vec<&str> = s.iter().map(|(h, _)| h.as_str()).collect();
         assert_eq!(
             heads,
             [
                 "POINTS 4 double",
-                "POLYGONS 4 16",
+                "CELLS 4 16",
+                "CELL_TYPES 4",
                 "POINT_DATA 4",
                 "SCALARS area double 1",
                 "SCALARS tag double 1",
@@ -160,18 +182,19 @@ mod tests {
         );
         assert_eq!(s[0].1, POS.iter().map(|p| p.to_vec()).collect::<Vec<_>>());
         assert_eq!(s[1].1[1], vec![3.0, 0.0, 3.0, 1.0]);
-        assert_eq!(s[3].1.concat(), area.to_vec());
-        assert_eq!(s[5].1, curv.iter().map(|p| p.to_vec()).collect::<Vec<_>>());
-        assert!(s[5].1[3][1].is_sign_negative());
+        assert_eq!(s[2].1, vec![vec![5.0]; 4]);
+        assert_eq!(s[4].1.concat(), area.to_vec());
+        assert_eq!(s[6].1, curv.iter().map(|p| p.to_vec()).collect::<Vec<_>>());
+        assert!(s[6].1[3][1].is_sign_negative());
     }
 
     #[test]
     fn no_point_data_section_without_arrays() {
         let text = vtk_string(&POS, &TRI, &[], &[]).unwrap();
         assert!(!text.contains("POINT_DATA"));
-        assert!(text.ends_with("3 1 3 2\n"));
+        assert!(text.ends_with("CELL_TYPES 4\n5\n5\n5\n5\n"));
         let empty = vtk_string(&[], &[], &[], &[]).unwrap();
-        assert!(empty.contains("POINTS 0 double\nPOLYGONS 0 0\n"));
+        assert!(empty.ends_with("POINTS 0 double\nCELLS 0 0\nCELL_TYPES 0\n"));
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! Script functions that write and read files: eggs, VTK / PLY / OBJ meshes,
+//! Script functions that write and read files: eggs, legacy VTK / PLY / OBJ meshes
+//! (`.vtu` and `.pvd` time series are in `api_vtu`),
 //! CSV traces, and pictures (shaded render, cross-section, trace plot).
 //! Relative output paths are written under the run's output directory.
 
@@ -31,28 +32,9 @@ fn write(path: &Path, bytes: &[u8]) -> SResult<()> {
 /// Write a VTK legacy file with the per-node fields.
 pub fn save_vtk(m: &Membrane, path: &Path) -> Result<(), String> {
     let (pos, tris) = plain(m);
-    let n = m.n_nodes();
-    let h: Vec<f64> = (0..n).map(|i| 0.5 * m.node(i).mean_curvature2()).collect();
-    let area: Vec<f64> = (0..n).map(|i| m.node(i).area).collect();
-    let ube: Vec<f64> = (0..n).map(|i| m.node(i).unit_bending).collect();
-    let c0: Vec<f64> = m.c0_all().to_vec();
-    let frame: Vec<f64> = (0..n)
-        .map(|i| f64::from(u8::from(m.mesh().is_frame(i))))
-        .collect();
-    let curv: Vec<[f64; 3]> = (0..n).map(|i| m.node(i).curvature.into()).collect();
-    let text = vtk::vtk_string(
-        &pos,
-        &tris,
-        &[
-            ("mean_curvature", &h),
-            ("area", &area),
-            ("unit_bending_energy", &ube),
-            ("c0", &c0),
-            ("frame", &frame),
-        ],
-        &[("curvature_vector", &curv)],
-    )
-    .map_err(|e| e.to_string())?;
+    let f = super::api_vtu::NodeFields::of(m);
+    let text =
+        vtk::vtk_string(&pos, &tris, &f.scalars(), &f.vectors()).map_err(|e| e.to_string())?;
     write_atomic(path, text.as_bytes()).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
@@ -242,9 +224,8 @@ fn membrane_from_triangles(
 }
 
 /// A mesh file's text. Bytes that are not UTF-8 become U+FFFD instead of
-/// failing the read, so that a binary PLY reaches the parser and gets its own
-/// message ("binary PLY not supported") and stray bytes in an OBJ are reported
-/// by line, instead of a bare "stream did not contain valid UTF-8".
+/// failing the read, so that stray bytes in an OBJ are reported by line,
+/// instead of a bare "stream did not contain valid UTF-8".
 fn read_mesh_text(path: &str) -> SResult<String> {
     let bytes = std::fs::read(path).or_else(|e| err(format!("cannot read {path}: {e}")))?;
     Ok(String::from_utf8_lossy(&bytes).into_owned())
@@ -289,8 +270,9 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         },
     );
     engine.register_fn("load_ply", |path: &str| -> SResult<MeshHandle> {
-        let text = read_mesh_text(path)?;
-        let (pos, tris) = lift(ply::parse_ply(&text).map_err(|e| format!("{path}: {e}")))?;
+        // Bytes, not text: a PLY may be binary after its header.
+        let bytes = std::fs::read(path).or_else(|e| err(format!("cannot read {path}: {e}")))?;
+        let (pos, tris) = lift(ply::parse_ply_bytes(&bytes).map_err(|e| format!("{path}: {e}")))?;
         membrane_from_triangles(pos, tris, path)
     });
     engine.register_fn("load_obj", |path: &str| -> SResult<MeshHandle> {

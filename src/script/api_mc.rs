@@ -359,8 +359,10 @@ fn one_sweep(ctx_rhai: &NativeCallContext, ctx: &Ctx, mc: &McHandle) -> SResult<
     after_sweep(ctx, mc)
 }
 
-/// Periodic checkpoints and interrupts, between sweeps.
+/// Trajectory frames, periodic checkpoints and interrupts, between sweeps.
 fn after_sweep(ctx: &Ctx, mc: &McHandle) -> SResult<()> {
+    // Frames before the checkpoint: a checkpoint at sweep n implies frame n is written.
+    super::api_vtu::after_sweep(ctx, mc)?;
     let st = mc.read()?;
     let n = st.updater.sweeps();
     if ctx.opts.checkpoint_every > 0 && n.is_multiple_of(ctx.opts.checkpoint_every) {

@@ -15,6 +15,7 @@ mod api_mc;
 mod api_mesh;
 mod api_misc;
 mod api_terms;
+mod api_vtu;
 pub mod convert;
 pub mod handles;
 pub mod lower;
@@ -103,6 +104,8 @@ pub struct Ctx {
     pub resumed: RefCell<bool>,
     /// Notices already printed (each once).
     pub notices: RefCell<Vec<String>>,
+    /// `.pvd` time series written as updaters sweep (see `api_vtu`).
+    pub(crate) trajectories: RefCell<Vec<api_vtu::Trajectory>>,
 }
 
 impl Ctx {
@@ -163,6 +166,7 @@ impl ScriptHost {
             updaters: RefCell::new(Vec::new()),
             resumed: RefCell::new(false),
             notices: RefCell::new(Vec::new()),
+            trajectories: RefCell::new(Vec::new()),
         });
         let mut engine = Engine::new();
         engine.set_max_expr_depths(256, 256);
@@ -181,6 +185,7 @@ impl ScriptHost {
         api_energy::register(&mut engine, &ctx);
         api_mc::register(&mut engine, &ctx);
         api_io::register(&mut engine, &ctx);
+        api_vtu::register(&mut engine, &ctx);
         api_misc::register(&mut engine, &ctx);
         api_analysis::register(&mut engine, &ctx);
         api_spectrum::register(&mut engine);
