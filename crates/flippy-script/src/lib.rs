@@ -18,6 +18,7 @@ mod api_mesh;
 mod api_misc;
 mod api_report;
 mod api_terms;
+mod api_vtu;
 pub mod convert;
 pub mod handles;
 pub mod lower;
@@ -137,6 +138,8 @@ pub struct Ctx {
     pub resumed: RefCell<bool>,
     /// Notices already printed (each once).
     pub notices: RefCell<Vec<String>>,
+    /// `.pvd` time series written as updaters sweep (see `api_vtu`).
+    pub(crate) trajectories: RefCell<Vec<api_vtu::Trajectory>>,
 }
 
 impl Ctx {
@@ -205,6 +208,7 @@ impl ScriptHost {
             updaters: RefCell::new(Vec::new()),
             resumed: RefCell::new(false),
             notices: RefCell::new(Vec::new()),
+            trajectories: RefCell::new(Vec::new()),
         });
         let mut engine = Engine::new();
         engine.set_max_expr_depths(256, 256);
@@ -223,6 +227,7 @@ impl ScriptHost {
         api_energy::register(&mut engine, &ctx);
         api_mc::register(&mut engine, &ctx);
         api_io::register(&mut engine, &ctx);
+        api_vtu::register(&mut engine, &ctx);
         api_misc::register(&mut engine, &ctx);
         api_analysis::register(&mut engine, &ctx);
         api_spectrum::register(&mut engine);
