@@ -28,8 +28,10 @@ pub(crate) trait Lane:
 {
     /// Per-lane truth values (all bits set or clear).
     type Mask: Copy;
-    /// Every lane set to `x`.
-    fn splat(x: f64) -> Self;
+    /// Every lane set to `x`, in a value of `like`'s kind. (It takes a
+    /// value, not just the type, so that making an [`F4`] always starts
+    /// from an existing one: see `F4`'s safety note.)
+    fn splat(like: Self, x: f64) -> Self;
     /// Square root of each lane.
     fn sqrt(self) -> Self;
     /// Which lanes are `< 0` (false for NaN, as the scalar comparison).
@@ -49,7 +51,7 @@ impl Lane for f64 {
     type Mask = u64;
 
     #[inline(always)]
-    fn splat(x: f64) -> f64 {
+    fn splat(_: f64, x: f64) -> f64 {
         x
     }
 
@@ -92,7 +94,8 @@ pub(crate) use quad_impl::F4;
 /// `+ − × ÷` and negation for a newtype over one SIMD register, lane by
 /// lane with the given intrinsics (negation flips the sign bits with `xor`
 /// against `set1(−0.0)`, as scalar negation does). Callers state the
-/// `unsafe` contract of their intrinsics (see each type's SAFETY note).
+/// `unsafe` contract of their intrinsics (see each type's SAFETY note):
+/// the intrinsics must be available on the CPU; they touch only registers.
 #[cfg(target_arch = "x86_64")]
 macro_rules! register_arithmetic {
     ($t:ident: $add:ident, $sub:ident, $mul:ident, $div:ident, $xor:ident, $set1:ident) => {
@@ -101,6 +104,7 @@ macro_rules! register_arithmetic {
             type Output = $t;
             #[inline(always)]
             fn neg(self) -> $t {
+                // SAFETY: the type's own note: its intrinsics are on this CPU; registers only.
                 $t(unsafe { $xor(self.0, $set1(-0.0)) })
             }
         }
@@ -110,6 +114,7 @@ macro_rules! register_arithmetic {
             type Output = $t;
             #[inline(always)]
             fn $f(self, o: $t) -> $t {
+                // SAFETY: the type's own note: its intrinsics are on this CPU; registers only.
                 $t(unsafe { $op(self.0, o.0) })
             }
         })*
@@ -128,12 +133,14 @@ mod pair_impl {
 
     // SAFETY (every `unsafe` block below): SSE2 is part of the x86-64
     // baseline, so these intrinsics are always available; they read and
-    // write only their register operands.
+    // write only their register operands, except `pair`'s store, which
+    // writes two f64s into a local `[f64; 2]`.
 
     impl F2 {
         /// `[lane0, lane1]`.
         #[inline(always)]
         pub(crate) fn new(lane0: f64, lane1: f64) -> F2 {
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             F2(unsafe { _mm_set_pd(lane1, lane0) })
         }
     }
@@ -144,33 +151,39 @@ mod pair_impl {
         type Mask = __m128d;
 
         #[inline(always)]
-        fn splat(x: f64) -> F2 {
+        fn splat(_: F2, x: f64) -> F2 {
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             F2(unsafe { _mm_set1_pd(x) })
         }
 
         #[inline(always)]
         fn sqrt(self) -> F2 {
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             F2(unsafe { _mm_sqrt_pd(self.0) })
         }
 
         #[inline(always)]
         fn negative_mask(self) -> __m128d {
             // An ordered comparison: NaN lanes compare false.
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             unsafe { _mm_cmplt_pd(self.0, _mm_setzero_pd()) }
         }
 
         #[inline(always)]
         fn or(a: __m128d, b: __m128d) -> __m128d {
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             unsafe { _mm_or_pd(a, b) }
         }
 
         #[inline(always)]
         fn and_not(a: __m128d, b: __m128d) -> __m128d {
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             unsafe { _mm_andnot_pd(b, a) }
         }
 
         #[inline(always)]
         fn select(m: __m128d, a: F2, b: F2) -> F2 {
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             F2(unsafe { _mm_or_pd(_mm_and_pd(m, a.0), _mm_andnot_pd(m, b.0)) })
         }
 
@@ -178,6 +191,7 @@ mod pair_impl {
         fn pair(a: F2, b: F2, lane: usize) -> [f64; 2] {
             debug_assert!(lane < 2);
             let mut out = [0.0; 2];
+            // SAFETY: SSE2 is x86-64 baseline (see above).
             unsafe {
                 let p = if lane == 0 {
                     _mm_unpacklo_pd(a.0, b.0)
@@ -207,8 +221,15 @@ mod quad_impl {
     pub(crate) struct F4(__m256d);
 
     // SAFETY (every `unsafe` block below): an `F4` exists only on an AVX
-    // CPU (see `F4::new`), so these AVX intrinsics are available; they read
-    // and write only their register operands.
+    // CPU, so these AVX intrinsics are available. That invariant holds
+    // because every way to get an `F4` needs one already or AVX: `F4::new`
+    // is `unsafe` with AVX as its contract; arithmetic, `sqrt`, `select`
+    // and `splat` take an `F4` (`splat` takes one for just this reason);
+    // the `__m256d` masks of `or` / `and_not` come from `negative_mask` of
+    // an `F4` or from AVX code (safe code has no other way to make an
+    // `__m256d`). The intrinsics read and write only their register
+    // operands, except `pair`'s store, which writes two f64s into a local
+    // `[f64; 2]`.
 
     impl F4 {
         /// `[lane0, lane1, lane2, lane3]`.
@@ -218,6 +239,7 @@ mod quad_impl {
         #[inline(always)]
         pub(crate) unsafe fn new(lanes: [f64; 4]) -> F4 {
             let [l0, l1, l2, l3] = lanes;
+            // SAFETY: the caller guarantees AVX (this function's contract).
             F4(unsafe { _mm256_set_pd(l3, l2, l1, l0) })
         }
 
@@ -234,28 +256,33 @@ mod quad_impl {
         type Mask = __m256d;
 
         #[inline(always)]
-        fn splat(x: f64) -> F4 {
+        fn splat(_: F4, x: f64) -> F4 {
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             F4(unsafe { _mm256_set1_pd(x) })
         }
 
         #[inline(always)]
         fn sqrt(self) -> F4 {
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             F4(unsafe { _mm256_sqrt_pd(self.0) })
         }
 
         #[inline(always)]
         fn negative_mask(self) -> __m256d {
             // An ordered comparison: NaN lanes compare false.
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             unsafe { _mm256_cmp_pd::<_CMP_LT_OQ>(self.0, _mm256_setzero_pd()) }
         }
 
         #[inline(always)]
         fn or(a: __m256d, b: __m256d) -> __m256d {
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             unsafe { _mm256_or_pd(a, b) }
         }
 
         #[inline(always)]
         fn and_not(a: __m256d, b: __m256d) -> __m256d {
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             unsafe { _mm256_andnot_pd(b, a) }
         }
 
@@ -263,6 +290,7 @@ mod quad_impl {
         fn select(m: __m256d, a: F4, b: F4) -> F4 {
             // Masks are all ones or all zeros per lane, so the sign bit
             // that `blendv` reads decides as the whole mask would.
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             F4(unsafe { _mm256_blendv_pd(b.0, a.0, m) })
         }
 
@@ -270,6 +298,7 @@ mod quad_impl {
         fn pair(a: F4, b: F4, lane: usize) -> [f64; 2] {
             debug_assert!(lane < 4);
             let mut out = [0.0; 2];
+            // SAFETY: an `F4` exists, so the CPU has AVX (see above).
             unsafe {
                 let (a, b) = if lane < 2 {
                     (_mm256_castpd256_pd128(a.0), _mm256_castpd256_pd128(b.0))
@@ -335,7 +364,7 @@ mod pair_impl {
     impl Lane for F2 {
         type Mask = [u64; 2];
 
-        fn splat(x: f64) -> F2 {
+        fn splat(_: F2, x: f64) -> F2 {
             F2([x, x])
         }
         fn sqrt(self) -> F2 {
@@ -393,7 +422,7 @@ mod tests {
                 assert!(same(-p, &|a, _| -a));
                 assert!(same(p.sqrt(), &|a, _| a.sqrt()));
                 let m = F4::and_not(F4::negative_mask(p), F4::negative_mask(q));
-                let s = F4::select(F4::or(m, F4::negative_mask(-q)), q, F4::splat(2.0));
+                let s = F4::select(F4::or(m, F4::negative_mask(-q)), q, F4::splat(q, 2.0));
                 assert!(same(s, &|a, b| {
                     let m = f64::and_not(Lane::negative_mask(a), Lane::negative_mask(b));
                     f64::select(f64::or(m, Lane::negative_mask(-b)), b, 2.0)
@@ -421,7 +450,7 @@ mod tests {
                 assert!(same(-p, -a, -b));
                 assert!(same(p.sqrt(), a.sqrt(), b.sqrt()));
                 let m = F2::negative_mask(p);
-                let s = F2::select(m, q, F2::splat(2.0));
+                let s = F2::select(m, q, F2::splat(q, 2.0));
                 assert!(same(
                     s,
                     f64::select(Lane::negative_mask(a), b, 2.0),

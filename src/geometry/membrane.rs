@@ -721,8 +721,10 @@ impl Membrane {
                 let b: &mut [Corner; 4] = b.try_into().expect("chunks of four");
                 let a: &mut [Corner; 4] = a.try_into().expect("chunks of four");
                 let xc: &mut [Cross; 4] = xc.try_into().expect("chunks of four");
-                // SAFETY: QUAD is set only by `preview_move_avx`, which is
-                // compiled with AVX and called on AVX CPUs.
+                // SAFETY: QUAD is true only in the instantiation that
+                // `preview_move_avx` calls (these helpers are private and no
+                // other caller passes true), and that is called only after
+                // `is_x86_feature_detected!("avx")`: the CPU has AVX.
                 // Crosses are read only where they are kept (some c0 ≠ 0).
                 unsafe {
                     triangle_quad_at::<P>(

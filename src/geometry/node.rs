@@ -151,7 +151,7 @@ fn triangle_lanes<T: Lane>(
     // |cross|: nalgebra's norm adds the squares to 0.0 first, which changes
     // no bits of a sum of squares (it is never −0).
     let two_area = dot3(&cross, &cross).sqrt();
-    let inv = T::splat(1.0) / two_area;
+    let inv = T::splat(two_area, 1.0) / two_area;
     // Cosine-like dot products of the two edges at each vertex.
     let dot_u = dot3(e_uv, e_uw);
     let dot_v = -dot3(e_uv, &e_vw);
@@ -162,9 +162,12 @@ fn triangle_lanes<T: Lane>(
     // other one, so that shares stay positive and sum to the triangle's area.
     // About half the triangles of a fluid membrane are obtuse, so both forms
     // are computed and selected without branches.
-    let (half, quarter) = (T::splat(0.25) * two_area, T::splat(0.125) * two_area);
+    let (half, quarter) = (
+        T::splat(two_area, 0.25) * two_area,
+        T::splat(two_area, 0.125) * two_area,
+    );
     let (l_uv, l_uw, l_vw) = (dot3(e_uv, e_uv), dot3(e_uw, e_uw), dot3(&e_vw, &e_vw));
-    let eighth = T::splat(0.125);
+    let eighth = T::splat(two_area, 0.125);
     let voronoi = [
         eighth * (cot_v * l_uw + cot_w * l_uv),
         eighth * (cot_u * l_vw + cot_w * l_uv),
@@ -192,7 +195,7 @@ fn triangle_lanes<T: Lane>(
     let height = if with_cone {
         dot3(xu, &cross) * inv
     } else {
-        T::splat(0.0)
+        T::splat(two_area, 0.0)
     };
     // Each edge is weighted by the cotangent of the angle opposite it
     // (stored negated: adding −k is bit for bit subtracting k).
@@ -200,7 +203,7 @@ fn triangle_lanes<T: Lane>(
     let k_v = sub3(&scale(&e_vw, cot_u), &scale(e_uv, cot_w));
     let w = combine(e_uw, cot_v, &e_vw, cot_u);
     let k_w = [-w[0], -w[1], -w[2]];
-    let corner = |s: T, k: &V3<T>| [s, s * height, -k[0], -k[1], -k[2], T::splat(0.0)];
+    let corner = |s: T, k: &V3<T>| [s, s * height, -k[0], -k[1], -k[2], T::splat(s, 0.0)];
     let corners = [
         corner(share[0], &k_u),
         corner(share[1], &k_v),
@@ -360,8 +363,8 @@ pub(crate) unsafe fn triangle_quad_at<const PERIODIC: bool>(
     cross: Option<&mut [Cross; 4]>,
 ) {
     use std::arch::x86_64::*;
-    // SAFETY: the caller guarantees AVX.
     let pack = |v: [&Vec3; 4]| {
+        // SAFETY: the caller guarantees AVX (this function's contract).
         let c = |k: usize| unsafe { F4::new([v[0][k], v[1][k], v[2][k], v[3][k]]) };
         [c(0), c(1), c(2)]
     };

@@ -993,8 +993,10 @@ fn canonical_edges_into(mesh: &Mesh, edges: &mut Vec<[u32; 2]>) {
             len += (me < j) as usize;
         }
     }
-    // SAFETY: the first `len` slots were written above (each kept bond's
-    // slot is written before `len` moves past it), within the capacity.
+    // SAFETY: `len` ≤ the capacity (every write indexed `spare[len]`, a
+    // bounds-checked index that panics rather than overrun), and the first
+    // `len` slots are initialised: `len` grows only just after slot `len`
+    // was written. `[u32; 2]` has no drop, so overwritten slots leak nothing.
     unsafe { edges.set_len(len) };
     debug_assert!(*edges == mesh.edges());
 }

@@ -117,7 +117,14 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
         Ok(f(&*h.read()?))
     }
     fn on_view<R>(h: &mut MeshView, f: impl FnOnce(&Membrane) -> R) -> SResult<R> {
-        Ok(f(h.get()))
+        h.with(f).map_or_else(
+            || {
+                err("this `mesh` was an energy function's argument and is valid only during that call; \
+                     read what you need there and return or store numbers"
+                    .to_string())
+            },
+            Ok,
+        )
     }
     globals!(MeshHandle, on_handle);
     globals!(MeshView, on_view);

@@ -6,7 +6,7 @@ use crate::energy::Energy;
 use crate::geometry::Membrane;
 use crate::mc::{Updater, UserEnergyForm};
 use rhai::{Dynamic, FnPtr};
-use std::cell::{Ref, RefCell, RefMut};
+use std::cell::{Cell, Ref, RefCell, RefMut};
 use std::rc::Rc;
 
 /// A membrane shared between the script's `mesh` variable and its updaters.
@@ -104,28 +104,59 @@ impl NodeView {
 
 /// The mesh as a user energy function sees it during one evaluation.
 ///
-/// It points at the membrane the updater is working on; it is created just
-/// for one call of the user's function and only readable. A script cannot
-/// keep it: energy functions cannot write outer variables, and their return
-/// value must be a number.
+/// It reads the membrane the updater is working on, without a copy, and
+/// only while that evaluation runs: [`MeshView::scoped`] makes it and
+/// expires it (and every clone of it) when the call returns. A script can
+/// keep a view (a closure can store its `mesh` argument in a captured
+/// variable), so expiry is checked at each read: a kept view gives a script
+/// error, never a read of a membrane that has since moved or been freed.
 #[derive(Clone)]
 pub struct MeshView {
-    ptr: *const Membrane,
+    /// The membrane while the [`MeshView::scoped`] call that made this view
+    /// runs; null once it has returned.
+    slot: Rc<Cell<*const Membrane>>,
 }
 
 impl MeshView {
-    /// View valid for the lifetime of `m`'s borrow (see the type's docs).
-    pub fn new(m: &Membrane) -> MeshView {
-        MeshView {
-            ptr: m as *const Membrane,
+    /// Call `f` with a view of `m`, valid until `f` returns.
+    ///
+    /// The view is a `'static` value (the script engine needs one), so it
+    /// cannot carry `m`'s lifetime; instead this call bounds its validity:
+    /// on every way out (return or unwinding) the view is expired.
+    pub fn scoped<R>(m: &Membrane, f: impl FnOnce(&MeshView) -> R) -> R {
+        /// Expires the view when dropped (a private local: it cannot be
+        /// leaked, so it always runs before `scoped` returns).
+        struct Expire<'s>(&'s Cell<*const Membrane>);
+        impl Drop for Expire<'_> {
+            fn drop(&mut self) {
+                self.0.set(std::ptr::null());
+            }
         }
+        let view = MeshView {
+            slot: Rc::new(Cell::new(m as *const Membrane)),
+        };
+        let _expire = Expire(&view.slot);
+        f(&view)
     }
-    /// The membrane.
-    pub fn get(&self) -> &Membrane {
-        // SAFETY: a MeshView is created from a live `&Membrane` right before a
-        // user-energy call and dropped with that call's arguments; the borrow
-        // it came from outlives the call (see the type's docs).
-        unsafe { &*self.ptr }
+
+    /// `f` of the membrane, or `None` if the view has expired (it was kept
+    /// past the energy call that received it).
+    pub fn with<R>(&self, f: impl FnOnce(&Membrane) -> R) -> Option<R> {
+        let p = self.slot.get();
+        if p.is_null() {
+            return None;
+        }
+        // SAFETY: the slot is non-null only while the `scoped` call that
+        // made it runs (set from a live `&Membrane` there, nulled by its
+        // guard on return or unwind). The view holds an `Rc`, so it is not
+        // `Send`: this call runs on the thread of that `scoped` call, whose
+        // frame is below this one on the stack and so outlives `f`. For all
+        // of `f` the membrane is therefore alive and shared-borrowed (no
+        // `&mut` to it can exist). The reference given to `f` cannot outlive
+        // `f` (it has `f`'s own lifetime), which is why there is no `get()`
+        // returning a reference tied only to the view.
+        let m = unsafe { &*p };
+        Some(f(m))
     }
 }
 

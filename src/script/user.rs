@@ -22,16 +22,15 @@ impl<'a, 'b> InterpretedEnergy<'a, 'b> {
 
 impl UserEnergy for InterpretedEnergy<'_, '_> {
     fn node_energy(&mut self, node: usize, m: &Membrane) -> Result<f64, String> {
-        let args = (
-            Dynamic::from(NodeView::of(m, node)),
-            Dynamic::from(MeshView::new(m)),
-            self.spec.params.clone(),
-        );
-        let r: Dynamic = self
-            .spec
-            .fnptr
-            .call_within_context(self.ctx, args)
-            .map_err(|e| format!("in energy function `{}`: {e}", self.spec.fnptr.fn_name()))?;
+        let r: Dynamic = MeshView::scoped(m, |view| {
+            let args = (
+                Dynamic::from(NodeView::of(m, node)),
+                Dynamic::from(view.clone()),
+                self.spec.params.clone(),
+            );
+            self.spec.fnptr.call_within_context(self.ctx, args)
+        })
+        .map_err(|e| format!("in energy function `{}`: {e}", self.spec.fnptr.fn_name()))?;
         let x = if let Ok(f) = r.as_float() {
             f
         } else if let Ok(i) = r.as_int() {
