@@ -56,6 +56,8 @@ enum Command {
         /// Stop the script after this many Rhai operations (0 = no limit).
         #[arg(long, default_value_t = 0)]
         max_operations: u64,
+        #[command(flatten)]
+        fs: cli::fs_args::FsArgs,
     },
     /// Interactive session (reads piped standard input when it is not a terminal).
     #[command(
@@ -67,6 +69,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        #[command(flatten)]
+        fs: cli::fs_args::FsArgs,
     },
     /// Run regression-check scripts (assert / assert_near); prints `N passed, N failed`.
     #[command(
@@ -79,6 +83,8 @@ enum Command {
         /// Output directory for files the checks write.
         #[arg(long, default_value = "out/check")]
         out: PathBuf,
+        #[command(flatten)]
+        fs: cli::fs_args::FsArgs,
     },
     /// Benchmarks (attempts per second); the last line printed is JSON.
     #[command(
@@ -185,7 +191,12 @@ fn main() -> ExitCode {
             resume,
             quiet,
             max_operations,
+            fs,
         } => {
+            // Reads: the script's directory and the checkpoint to resume.
+            let roots = std::iter::once(cli::fs_args::script_dir(&script))
+                .chain(resume.clone())
+                .collect();
             let opts = RunOptions {
                 out_dir: out,
                 seed,
@@ -195,11 +206,18 @@ fn main() -> ExitCode {
                 quiet,
                 progress_bar: std::io::stderr().is_terminal(),
                 max_operations,
+                fs: fs.policy(roots),
             };
             cli::run::run(cli::run::RunArgs { script, sets, opts })
         }
-        Command::Repl { script, out } => cli::repl::repl(script, out),
-        Command::Check { paths, out } => cli::check::check(&paths, &out),
+        Command::Repl { script, out, fs } => {
+            // Reads: the current directory and the script's.
+            let roots = std::iter::once(PathBuf::from("."))
+                .chain(script.as_deref().map(cli::fs_args::script_dir))
+                .collect();
+            cli::repl::repl(script, out, fs.policy(roots))
+        }
+        Command::Check { paths, out, fs } => cli::check::check(&paths, &out, &fs),
         Command::Bench {
             which,
             n_triang,

@@ -1,6 +1,7 @@
 //! `flippy check`: run regression scripts, report each as pass or fail with
 //! the failing line, and end with `N passed, N failed`.
 
+use super::fs_args::{script_dir, FsArgs};
 use crate::script::{RunOptions, ScriptHost};
 use rhai::Scope;
 use std::path::{Path, PathBuf};
@@ -27,7 +28,7 @@ pub fn collect(paths: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
 }
 
 /// Run one check script; Err holds the report.
-pub fn run_one(path: &Path, out_dir: &Path) -> Result<(), String> {
+pub fn run_one(path: &Path, out_dir: &Path, fs: &FsArgs) -> Result<(), String> {
     let source = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let stem = path
@@ -37,6 +38,8 @@ pub fn run_one(path: &Path, out_dir: &Path) -> Result<(), String> {
     let opts = RunOptions {
         out_dir: out_dir.join(stem),
         quiet: true,
+        // Reads: the check's own directory.
+        fs: fs.policy(vec![script_dir(path)]),
         ..RunOptions::default()
     };
     std::fs::create_dir_all(&opts.out_dir)
@@ -47,7 +50,7 @@ pub fn run_one(path: &Path, out_dir: &Path) -> Result<(), String> {
 }
 
 /// Run all checks; returns the exit code.
-pub fn check(paths: &[PathBuf], out_dir: &Path) -> i32 {
+pub fn check(paths: &[PathBuf], out_dir: &Path, fs: &FsArgs) -> i32 {
     super::run::install_interrupt_handler();
     let files = match collect(paths) {
         Ok(f) => f,
@@ -58,7 +61,7 @@ pub fn check(paths: &[PathBuf], out_dir: &Path) -> i32 {
     };
     let (mut passed, mut failed) = (0, 0);
     for f in &files {
-        match run_one(f, out_dir) {
+        match run_one(f, out_dir, fs) {
             Ok(()) => {
                 passed += 1;
                 println!("PASS  {}", f.display());

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod bench_needs;
 pub mod chart;
 pub mod check;
+pub mod fs_args;
 pub mod render;
 pub mod repl;
 pub mod run;

@@ -2,6 +2,7 @@
 //! multi-line input, `:help`, `:load`, `:vars`, tab completion and Ctrl-C
 //! that stops a running loop while keeping the simulation state.
 
+use crate::script::sandbox::FsPolicy;
 use crate::script::{api_docs, describe_eval_error, RunOptions, ScriptHost};
 use rhai::{Dynamic, Scope, AST};
 use rustyline::completion::{Completer, Pair};
@@ -88,9 +89,15 @@ pub struct Repl {
 impl Repl {
     /// A new session writing outputs under `out_dir`.
     pub fn new(out_dir: PathBuf) -> Repl {
+        Repl::with_policy(out_dir, FsPolicy::unrestricted())
+    }
+
+    /// A new session whose scripts may touch files only as `fs` allows.
+    pub fn with_policy(out_dir: PathBuf, fs: FsPolicy) -> Repl {
         let host = ScriptHost::new(RunOptions {
             out_dir,
             progress_bar: false,
+            fs,
             ..RunOptions::default()
         });
         Repl {
@@ -170,10 +177,10 @@ fn short(v: &Dynamic) -> String {
 }
 
 /// Run the REPL (reads piped stdin line by line when it is not a terminal).
-pub fn repl(script: Option<PathBuf>, out_dir: PathBuf) -> i32 {
+pub fn repl(script: Option<PathBuf>, out_dir: PathBuf, fs: FsPolicy) -> i32 {
     super::run::install_interrupt_handler();
     let _ = std::fs::create_dir_all(&out_dir);
-    let mut repl = Repl::new(out_dir);
+    let mut repl = Repl::with_policy(out_dir, fs);
     if let Some(s) = script {
         if !repl.command(&format!(":load {}", s.display())) {
             return 0;

@@ -245,8 +245,8 @@ fn membrane_from_triangles(
 /// failing the read, so that a binary PLY reaches the parser and gets its own
 /// message ("binary PLY not supported") and stray bytes in an OBJ are reported
 /// by line, instead of a bare "stream did not contain valid UTF-8".
-fn read_mesh_text(path: &str) -> SResult<String> {
-    let bytes = std::fs::read(path).or_else(|e| err(format!("cannot read {path}: {e}")))?;
+fn read_mesh_text(file: &Path, path: &str) -> SResult<String> {
+    let bytes = std::fs::read(file).or_else(|e| err(format!("cannot read {path}: {e}")))?;
     Ok(String::from_utf8_lossy(&bytes).into_owned())
 }
 
@@ -256,18 +256,22 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_fn(
         "save_egg",
         move |m: MeshHandle, path: &str| -> SResult<()> {
-            lift(checkpoint::save_egg(&*m.read()?, &c.out_path(path)))
+            lift(checkpoint::save_egg(
+                &*m.read()?,
+                &c.write_path("save_egg", path)?,
+            ))
         },
     );
-    engine.register_fn("load_egg", |path: &str| -> SResult<MeshHandle> {
-        let m = lift(checkpoint::load_egg(Path::new(path)))?;
+    let c = ctx.clone();
+    engine.register_fn("load_egg", move |path: &str| -> SResult<MeshHandle> {
+        let m = lift(checkpoint::load_egg(&c.read_path("load_egg", path)?))?;
         Ok(MeshHandle(Rc::new(RefCell::new(m))))
     });
     let c = ctx.clone();
     engine.register_fn(
         "save_vtk",
         move |m: MeshHandle, path: &str| -> SResult<()> {
-            lift(save_vtk(&*m.read()?, &c.out_path(path)))
+            lift(save_vtk(&*m.read()?, &c.write_path("save_vtk", path)?))
         },
     );
     let c = ctx.clone();
@@ -276,7 +280,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         move |m: MeshHandle, path: &str| -> SResult<()> {
             let (pos, tris) = plain(&*m.read()?);
             let text = lift(ply::ply_string(&pos, &tris).map_err(|e| e.to_string()))?;
-            write(&c.out_path(path), text.as_bytes())
+            write(&c.write_path("save_ply", path)?, text.as_bytes())
         },
     );
     let c = ctx.clone();
@@ -285,16 +289,18 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         move |m: MeshHandle, path: &str| -> SResult<()> {
             let (pos, tris) = plain(&*m.read()?);
             let text = lift(obj::obj_string(&pos, &tris).map_err(|e| e.to_string()))?;
-            write(&c.out_path(path), text.as_bytes())
+            write(&c.write_path("save_obj", path)?, text.as_bytes())
         },
     );
-    engine.register_fn("load_ply", |path: &str| -> SResult<MeshHandle> {
-        let text = read_mesh_text(path)?;
+    let c = ctx.clone();
+    engine.register_fn("load_ply", move |path: &str| -> SResult<MeshHandle> {
+        let text = read_mesh_text(&c.read_path("load_ply", path)?, path)?;
         let (pos, tris) = lift(ply::parse_ply(&text).map_err(|e| format!("{path}: {e}")))?;
         membrane_from_triangles(pos, tris, path)
     });
-    engine.register_fn("load_obj", |path: &str| -> SResult<MeshHandle> {
-        let text = read_mesh_text(path)?;
+    let c = ctx.clone();
+    engine.register_fn("load_obj", move |path: &str| -> SResult<MeshHandle> {
+        let text = read_mesh_text(&c.read_path("load_obj", path)?, path)?;
         let (pos, tris) = lift(obj::parse_obj(&text).map_err(|e| format!("{path}: {e}")))?;
         membrane_from_triangles(pos, tris, path)
     });
@@ -304,7 +310,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         move |m: MeshHandle, path: &str| -> SResult<()> {
             lift(render_png(
                 &*m.read()?,
-                &c.out_path(path),
+                &c.write_path("render_png", path)?,
                 render::View::default(),
                 None,
                 true,
@@ -383,7 +389,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             };
             lift(render_png(
                 &*m.read()?,
-                &c.out_path(path),
+                &c.write_path("render_png", path)?,
                 view,
                 p.opt_str("title")?,
                 p.bool_or("color", true)?,
@@ -414,7 +420,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
                 .opt_str("title")?
                 .unwrap_or_else(|| "cross-section".into());
             let (pos, tris) = plain(&*m.read()?);
-            let out = c.out_path(path);
+            let out = c.write_path("cross_section", path)?;
             let bytes = if out.extension().map(|x| x == "png").unwrap_or(false) {
                 lift(render::cross_section_png(
                     &pos, &tris, normal, offset, &title, 800, 800,
@@ -433,7 +439,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         "save_trace",
         move |mc: McHandle, path: &str| -> SResult<()> {
             let text = lift(trace_csv(&mc))?;
-            write(&c.out_path(path), text.as_bytes())
+            write(&c.write_path("save_trace", path)?, text.as_bytes())
         },
     );
     let c = ctx.clone();
@@ -465,21 +471,25 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
                     .collect::<SResult<Vec<f64>>>()?;
                 lift(t.push(&vals).map_err(|e| format!("save_csv: row {k}: {e}")))?;
             }
-            write(&c.out_path(path), t.to_string().as_bytes())
+            write(&c.write_path("save_csv", path)?, t.to_string().as_bytes())
         },
     );
     let c = ctx.clone();
     engine.register_fn(
         "plot_trace",
         move |mc: McHandle, path: &str| -> SResult<()> {
-            lift(plot_trace(&mc, &c.out_path(path), "energy trace"))
+            lift(plot_trace(
+                &mc,
+                &c.write_path("plot_trace", path)?,
+                "energy trace",
+            ))
         },
     );
     let c = ctx.clone();
     engine.register_fn(
         "plot_trace",
         move |mc: McHandle, path: &str, title: &str| -> SResult<()> {
-            lift(plot_trace(&mc, &c.out_path(path), title))
+            lift(plot_trace(&mc, &c.write_path("plot_trace", path)?, title))
         },
     );
     let c = ctx.clone();
@@ -524,7 +534,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
                 }
             };
             lift(plot_series(
-                &c.out_path(path),
+                &c.write_path("plot_series", path)?,
                 &x_label,
                 &x,
                 &series,

@@ -409,6 +409,16 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
               -> SResult<McHandle> {
             let p = Path::new(path).to_path_buf();
             let p = if p.exists() { p } else { c.out_path(path) };
+            c.opts
+                .fs
+                .check(
+                    &c.opts.out_dir,
+                    "resume",
+                    path,
+                    &p,
+                    super::sandbox::Access::Read,
+                )
+                .or_else(err)?;
             resume_into(&rctx, &c, &mesh, &energy, &p)
         },
     );
@@ -416,7 +426,10 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_fn(
         "checkpoint",
         move |mc: &mut McHandle, path: &str| -> SResult<()> {
-            lift(write_checkpoint(&*mc.read()?, &c.out_path(path)))
+            lift(write_checkpoint(
+                &*mc.read()?,
+                &c.write_path("checkpoint", path)?,
+            ))
         },
     );
 

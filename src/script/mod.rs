@@ -20,6 +20,7 @@ pub mod handles;
 pub mod lower;
 pub mod overrides;
 mod progress;
+pub mod sandbox;
 pub mod user;
 
 use rhai::{Engine, EvalAltResult, Position, Scope, AST};
@@ -76,6 +77,9 @@ pub struct RunOptions {
     pub progress_bar: bool,
     /// Maximum number of script operations (0 = unlimited).
     pub max_operations: u64,
+    /// Where the script may read and write files (default: anywhere; the
+    /// `flippy` commands confine it, see [`sandbox`]).
+    pub fs: sandbox::FsPolicy,
 }
 
 impl Default for RunOptions {
@@ -89,6 +93,7 @@ impl Default for RunOptions {
             quiet: false,
             progress_bar: false,
             max_operations: 0,
+            fs: sandbox::FsPolicy::unrestricted(),
         }
     }
 }
@@ -114,6 +119,26 @@ impl Ctx {
         } else {
             self.opts.out_dir.join(p)
         }
+    }
+
+    /// A path a script function `what` writes: resolved as
+    /// [`Ctx::out_path`] does, then checked against the run's file policy.
+    pub fn write_path(&self, what: &str, p: &str) -> convert::SResult<PathBuf> {
+        let path = self.out_path(p);
+        let o = &self.opts;
+        o.fs.check(&o.out_dir, what, p, &path, sandbox::Access::Write)
+            .or_else(convert::err)?;
+        Ok(path)
+    }
+
+    /// A path a script function `what` reads (relative to the current
+    /// directory, as given), checked against the run's file policy.
+    pub fn read_path(&self, what: &str, p: &str) -> convert::SResult<PathBuf> {
+        let path = PathBuf::from(p);
+        let o = &self.opts;
+        o.fs.check(&o.out_dir, what, p, &path, sandbox::Access::Read)
+            .or_else(convert::err)?;
+        Ok(path)
     }
 
     /// Where the checkpoint of sweep `n` goes: `--checkpoint` under the output
@@ -177,6 +202,12 @@ impl ScriptHost {
                 None
             }
         });
+        if ctx.opts.fs.confined {
+            engine.set_module_resolver(sandbox::CheckedModules::new(
+                Rc::new(ctx.opts.fs.clone()),
+                ctx.opts.out_dir.clone(),
+            ));
+        }
         api_mesh::register(&mut engine, &ctx);
         api_energy::register(&mut engine, &ctx);
         api_mc::register(&mut engine, &ctx);
