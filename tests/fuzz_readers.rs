@@ -171,6 +171,27 @@ fn arbitrary_bytes() -> impl Strategy<Value = Vec<u8>> {
     prop::collection::vec(any::<u8>(), 0..MAX_BYTES)
 }
 
+/// What the readers promise about a mesh they return (the mesh builder
+/// indexes positions by these): every corner names a vertex that exists,
+/// and every coordinate is finite. Returns whether the input was refused.
+fn kept_promise(r: Result<flippy::io::TriMesh, flippy::io::FormatError>) -> bool {
+    match r {
+        Ok((pos, tris)) => {
+            let n = pos.len();
+            assert!(
+                tris.iter().flatten().all(|&i| (i as usize) < n),
+                "a triangle names a vertex beyond the {n} read"
+            );
+            assert!(
+                pos.iter().flatten().all(|x| x.is_finite()),
+                "a coordinate is not finite"
+            );
+            false
+        }
+        Err(_) => true,
+    }
+}
+
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
@@ -245,10 +266,12 @@ fn egg_files_never_panic() {
 #[test]
 fn ply_and_obj_files_never_panic() {
     let h = Host::new("ply-obj");
-    for (f, file, valid) in [
-        ("load_ply", "in.ply", valid_ply()),
-        ("load_obj", "in.obj", valid_obj()),
-    ] {
+    type Parser = fn(&str) -> Result<flippy::io::TriMesh, flippy::io::FormatError>;
+    let readers: [(&str, &str, Vec<u8>, Parser); 2] = [
+        ("load_ply", "in.ply", valid_ply(), ply::parse_ply),
+        ("load_obj", "in.obj", valid_obj(), obj::parse_obj),
+    ];
+    for (f, file, valid, parse) in readers {
         let script = load_and_use(f);
         assert!(!h.refuses(file, &valid, &script), "the valid {file} loads");
         fuzz(
@@ -258,7 +281,9 @@ fn ply_and_obj_files_never_panic() {
             |b| h.refuses(file, &b, &script),
         );
         let m = fuzz(&format!("{f}, mutations"), 1024, mutation(), |m| {
-            h.refuses(file, &apply(&valid, &m), &script)
+            let bytes = apply(&valid, &m);
+            kept_promise(parse(&text(&bytes)));
+            h.refuses(file, &bytes, &script)
         });
         assert!(m.refused > 0, "{f}: no mutation refused");
     }
@@ -266,16 +291,16 @@ fn ply_and_obj_files_never_panic() {
     let header = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n\
                   property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
     fuzz("parse_ply, arbitrary text", 2048, arbitrary_bytes(), |b| {
-        ply::parse_ply(&text(&b)).is_err()
+        kept_promise(ply::parse_ply(&text(&b)))
     });
     fuzz(
         "parse_ply, header + arbitrary body",
         2048,
         arbitrary_bytes(),
-        |b| ply::parse_ply(&format!("{header}{}", text(&b))).is_err(),
+        |b| kept_promise(ply::parse_ply(&format!("{header}{}", text(&b)))),
     );
     fuzz("parse_obj, arbitrary text", 2048, arbitrary_bytes(), |b| {
-        obj::parse_obj(&text(&b)).is_err()
+        kept_promise(obj::parse_obj(&text(&b)))
     });
 }
 

@@ -267,11 +267,10 @@ fn the_repl_is_confined_the_same_way() {
 #[test]
 fn check_scripts_are_confined_too() {
     let l = layout("check");
-    let script = write_script(
-        &l.s,
-        "c.rhai",
-        &format!("{MESH}save_egg(m, \"../../x.json\");\n"),
-    );
+    // Outside --out (checks write under --out/<script name>).
+    let target = l.elsewhere.join("x.json");
+    let t = target.to_str().unwrap();
+    let script = write_script(&l.s, "c.rhai", &format!("{MESH}save_egg(m, \"{t}\");\n"));
     let run = |extra: &[&str]| {
         flippy()
             .args([
@@ -287,8 +286,10 @@ fn check_scripts_are_confined_too() {
     let o = run(&[]);
     let all = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
     assert!(
-        !o.status.success() && all.contains("cannot write `../../x.json`"),
+        !o.status.success() && all.contains(&format!("cannot write `{t}`")),
         "{all}"
     );
+    assert!(!target.exists());
     ok(&run(&["--allow-fs"]));
+    assert!(target.exists());
 }
