@@ -11,6 +11,11 @@
 
 #![warn(missing_docs)]
 
+// Every `unsafe` block states why it is sound, and so does every unsafe
+// operation inside an `unsafe fn` (its body is not one blanket licence).
+#![deny(clippy::undocumented_unsafe_blocks)]
+#![deny(unsafe_op_in_unsafe_fn)]
+
 pub mod cli;
 pub mod ensemble;
 

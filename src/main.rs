@@ -56,6 +56,8 @@ enum Command {
         /// Stop the script after this many Rhai operations (0 = no limit).
         #[arg(long, default_value_t = 0)]
         max_operations: u64,
+        #[command(flatten)]
+        fs: cli::fs_args::FsArgs,
     },
     /// Run a script over a grid of --set values and seed replicates, on all cores.
     #[command(
@@ -114,6 +116,8 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
+        #[command(flatten)]
+        fs: cli::fs_args::FsArgs,
     },
     /// Run regression-check scripts (assert / assert_near); prints `N passed, N failed`.
     #[command(
@@ -126,6 +130,8 @@ enum Command {
         /// Output directory for files the checks write.
         #[arg(long, default_value = "out/check")]
         out: PathBuf,
+        #[command(flatten)]
+        fs: cli::fs_args::FsArgs,
     },
     /// Benchmarks (attempts per second); the last line printed is JSON.
     #[command(
@@ -233,7 +239,12 @@ fn main() -> ExitCode {
             resume,
             quiet,
             max_operations,
+            fs,
         } => {
+            // Reads: the script's directory and the checkpoint to resume.
+            let roots = std::iter::once(cli::fs_args::script_dir(&script))
+                .chain(resume.clone())
+                .collect();
             let opts = RunOptions {
                 out_dir: out,
                 seed,
@@ -243,6 +254,7 @@ fn main() -> ExitCode {
                 quiet,
                 progress_bar: std::io::stderr().is_terminal(),
                 max_operations,
+                fs: fs.policy(roots),
             };
             cli::run::run(cli::run::RunArgs { script, sets, opts })
         }
@@ -278,8 +290,14 @@ fn main() -> ExitCode {
             quiet,
             command_line: std::env::args().collect(),
         }),
-        Command::Repl { script, out } => cli::repl::repl(script, out),
-        Command::Check { paths, out } => cli::check::check(&paths, &out),
+        Command::Repl { script, out, fs } => {
+            // Reads: the current directory and the script's.
+            let roots = std::iter::once(PathBuf::from("."))
+                .chain(script.as_deref().map(cli::fs_args::script_dir))
+                .collect();
+            cli::repl::repl(script, out, fs.policy(roots))
+        }
+        Command::Check { paths, out, fs } => cli::check::check(&paths, &out, &fs),
         Command::Bench {
             which,
             n_triang,

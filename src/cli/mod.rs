@@ -6,6 +6,7 @@ pub mod bench_needs;
 pub use flippy_experiments::chart;
 pub mod check;
 pub mod ensemble;
+pub mod fs_args;
 pub mod render;
 pub mod repl;
 pub mod run;

@@ -76,6 +76,12 @@ pub fn run_options(setup: &Setup, job: &Job) -> RunOptions {
         quiet: true,
         progress_bar: false,
         max_operations: 0,
+        // Confined as its printed `flippy run` command is: writes under its
+        // own directory, reads beside the script and there.
+        fs: crate::script::sandbox::FsPolicy::confined(
+            vec![crate::cli::fs_args::script_dir(Path::new(&setup.script_name))],
+            Vec::new(),
+        ),
     }
 }
 

@@ -10,6 +10,10 @@
 //! self-avoidance. The state is serde-serializable, for checkpoints.
 
 #![warn(missing_docs)]
+// Every `unsafe` block states why it is sound, and so does every unsafe
+// operation inside an `unsafe fn` (its body is not one blanket licence).
+#![deny(clippy::undocumented_unsafe_blocks)]
+#![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod energy;
 pub mod geometry;
