@@ -57,6 +57,105 @@ fn repl_reads_piped_input() {
     );
 }
 
+/// Feed `input` to `flippy repl` in `dir` (the REPL reads piped standard
+/// input); returns the exit code, stdout and stderr.
+fn repl_session(dir: &Scratch, input: &str) -> (Option<i32>, String, String) {
+    let mut child = flippy()
+        .arg("repl")
+        .args(["--out", dir.join("out").to_str().unwrap()])
+        .current_dir(dir)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).to_string(),
+        String::from_utf8_lossy(&out.stderr).to_string(),
+    )
+}
+
+#[test]
+fn repl_brackets_in_comments_strings_and_chars_do_not_keep_it_waiting() {
+    // Counting `{` characters left these entries open for ever; Rhai's
+    // tokenizer knows they are inside a comment, a char and a string.
+    let d = tmp("repl_brackets");
+    let (code, out, err) = repl_session(
+        &d,
+        "let q = 5; /* { */\nprint(q);\nprint('{');\nprint(\"( [\");\nlet s = `a\n}`;\nprint(s.len());\n",
+    );
+    assert_eq!(code, Some(0), "{out}\n{err}");
+    assert_eq!(
+        out.lines().collect::<Vec<_>>(),
+        vec!["5", "{", "( [", "3"],
+        "{err}"
+    );
+}
+
+#[test]
+fn repl_errors_point_into_the_entry_or_file_that_defined_the_function() {
+    let d = tmp("repl_errors");
+    std::fs::write(
+        d.join("lib.rhai"),
+        "fn g(x) {\n  let y = x + 1;\n  y.nope()\n}\nlet z = 1;\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("bad.rhai"), "let w = 1;\nw.oops();\n").unwrap();
+    let (code, _out, err) = repl_session(
+        &d,
+        "fn f(x) {\n  let y = x;\n  y.missing_fn()\n}\nlet a = 1;\nf(2)\n:load lib.rhai\ng(3)\n:load bad.rhai\n",
+    );
+    assert_eq!(code, Some(0), "{err}");
+    // The error inside `f` is at line 3 of entry 1, with its text; the call
+    // in entry 3 is a note.
+    assert!(
+        err.contains("<repl 1>:3:5: error: Function not found: missing_fn"),
+        "{err}"
+    );
+    assert!(err.contains("3 |   y.missing_fn()"), "{err}");
+    assert!(
+        err.contains("<repl 3>:1:1: note: `f` was called from here"),
+        "{err}"
+    );
+    // A function from a loaded file: the file's name and line.
+    assert!(
+        err.contains("lib.rhai:3:5: error: Function not found: nope"),
+        "{err}"
+    );
+    assert!(err.contains("3 |   y.nope()"), "{err}");
+    // An error in a loaded file's own statements is labelled with the file.
+    assert!(
+        err.contains("bad.rhai:2:3: error: Function not found: oops"),
+        "{err}"
+    );
+    assert!(!err.contains("|  \n"), "no empty source line: {err}");
+}
+
+#[test]
+fn repl_vars_say_what_each_value_is() {
+    let d = tmp("repl_vars");
+    let (code, out, err) = repl_session(
+        &d,
+        ":vars\nlet m = icosphere(2, icosphere_radius(2, 1.1));\nlet mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6, seed: 1 });\nmc.sweep(3);\nlet k = 2.5;\nconst NAME = \"run\";\nlet e = helfrich(#{ kappa: 10.0 });\n:vars\n",
+    );
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("no variables yet"), "{out}");
+    assert!(out.contains("m = mesh, 92 nodes"), "{out}");
+    assert!(out.contains("mc = updater at sweep 3"), "{out}");
+    assert!(out.contains("k = 2.5"), "{out}");
+    assert!(out.contains("const NAME = \"run\""), "{out}");
+    assert!(out.contains("e = Energy: helfrich(kappa = 10)"), "{out}");
+    assert!(!out.contains("flippy::"), "no Rust type names: {out}");
+}
+
 #[test]
 fn typo_in_parameter_names_key_valid_keys_and_line() {
     let (code, err) = run_script(

@@ -427,8 +427,13 @@ fn missing_params_key_is_named() {
         "#{kappa: 1.0, K_V: 1.0, V_t: 1.0, A_t: 1.0}",
         "`K_A`",
     );
-    assert!(why.contains("params has no key"), "{why}");
-    // A real run falls back to the interpreter, which then fails on the key too.
+    assert!(
+        why.contains("the energy's params have no key `K_A`"),
+        "{why}"
+    );
+    assert!(why.contains("valid keys: "), "{why}");
+    // A real run fails where the energy is built (it used to print a notice,
+    // fall back to the interpreter and fail later, mid-run, at the sweep).
     let host = host();
     let src = format!(
         "{PAPER}\n{SCENE}\nlet mc = metropolis(mesh, custom_energy(Fn(\"surface_energy\"), #{{kappa: 1.0, K_V: 1.0, V_t: 1.0, A_t: 1.0}}), #{{l_min: 1.0, l_max: 1.7}});\nmc.sweep(1);"
@@ -436,7 +441,12 @@ fn missing_params_key_is_named() {
     let err = host
         .run_source("<test>", &src, &mut Scope::new())
         .expect_err("the run must fail");
-    assert!(err.contains("K_A"), "{err}");
+    assert!(
+        err.contains("custom_energy: energy function `surface_energy`"),
+        "{err}"
+    );
+    assert!(err.contains("no key `K_A`"), "{err}");
+    assert!(!err.contains("mc.sweep"), "{err}");
 }
 
 const PAPER: &str = flippy::cli::bench::PAPER_ENERGY_RHAI;

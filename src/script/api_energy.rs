@@ -8,7 +8,7 @@ use crate::energy::{
     BendingScheme, Constraint, Elastic, Energy, External, LineTension, Particle, ParticleAxes,
 };
 use crate::mc::UserEnergyForm;
-use rhai::{Dynamic, Engine, FnPtr, Map};
+use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext};
 use std::rc::Rc;
 
 fn native(e: Energy) -> EnergySpec {
@@ -195,22 +195,18 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             ..Energy::default()
         }))
     });
-    engine.register_fn("custom_energy", |f: FnPtr, params: Dynamic| EnergySpec {
-        native: Energy::default(),
-        user: Some(UserSpec {
-            fnptr: f,
-            params,
-            form: UserEnergyForm::Updated,
-        }),
-    });
-    engine.register_fn("node_energy", |f: FnPtr, params: Dynamic| EnergySpec {
-        native: Energy::default(),
-        user: Some(UserSpec {
-            fnptr: f,
-            params,
-            form: UserEnergyForm::PerNode,
-        }),
-    });
+    engine.register_fn(
+        "custom_energy",
+        |ctx: NativeCallContext, f: FnPtr, params: Dynamic| {
+            user_energy(&ctx, "custom_energy", f, params, UserEnergyForm::Updated)
+        },
+    );
+    engine.register_fn(
+        "node_energy",
+        |ctx: NativeCallContext, f: FnPtr, params: Dynamic| {
+            user_energy(&ctx, "node_energy", f, params, UserEnergyForm::PerNode)
+        },
+    );
     engine.register_fn("+", |a: EnergySpec, b: EnergySpec| -> SResult<EnergySpec> {
         if a.user.is_some() && b.user.is_some() {
             return err(
@@ -225,6 +221,34 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
     });
     engine.register_fn("to_string", |e: &mut EnergySpec| describe(e));
     engine.register_fn("to_debug", |e: &mut EnergySpec| describe(e));
+}
+
+/// A script-written energy term; a function that reads a `params` key it was
+/// not given is an error here, where the energy is built, and not a failure
+/// in the middle of the run (the interpreter only meets the key when it runs).
+fn user_energy(
+    ctx: &NativeCallContext,
+    what: &str,
+    fnptr: FnPtr,
+    params: Dynamic,
+    form: UserEnergyForm,
+) -> SResult<EnergySpec> {
+    let spec = UserSpec {
+        fnptr,
+        params,
+        form,
+    };
+    if let Err(super::lower::LowerFailure::Invalid(why)) = super::lower::lower_or_reject(ctx, &spec)
+    {
+        return err(format!(
+            "{what}: energy function `{}`: {why}",
+            spec.fnptr.fn_name()
+        ));
+    }
+    Ok(EnergySpec {
+        native: Energy::default(),
+        user: Some(spec),
+    })
 }
 
 /// One-line description of an energy.

@@ -152,12 +152,18 @@ fn new_state(
     let mut updater = lift(Updater::new(&m, energy.native.clone(), params.clone()))?;
     let mut lowered = false;
     if let Some(spec) = &energy.user {
-        match lower::lower_user_energy(ctx_rhai, spec) {
+        match lower::lower_or_reject(ctx_rhai, spec) {
             Ok(native) => {
                 updater.user = Some(native);
                 lowered = true;
             }
-            Err(why) => ctx.notice(format!(
+            Err(lower::LowerFailure::Invalid(why)) => {
+                return err(format!(
+                    "metropolis: energy function `{}`: {why}",
+                    spec.fnptr.fn_name()
+                ))
+            }
+            Err(lower::LowerFailure::Unsupported(why)) => ctx.notice(format!(
                 "notice: energy function `{}` runs in the Rhai interpreter (slower): {why}",
                 spec.fnptr.fn_name()
             )),

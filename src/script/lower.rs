@@ -85,6 +85,32 @@ pub fn lower_user_energy(
     Ok(Box::new(LoweredEnergy::compile(ctx, spec)?))
 }
 
+/// Why a user energy was not lowered: either the native evaluator does not
+/// support a construct (the interpreter then runs the function), or the
+/// function is wrong in a way the interpreter would also fail on, which the
+/// caller reports as an error at once instead of later, mid-run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LowerFailure {
+    /// A construct the native evaluator does not support (message says which, and its line).
+    Unsupported(String),
+    /// The function reads a `params` key the energy was not given (message
+    /// names the key, the valid keys and the line).
+    Invalid(String),
+}
+
+/// Like [`lower_user_energy`], but tells a function that cannot run at all
+/// (a `params` key typo) from one that only needs the interpreter.
+pub fn lower_or_reject(
+    ctx: &NativeCallContext,
+    spec: &UserSpec,
+) -> Result<Box<dyn UserEnergy>, LowerFailure> {
+    match LoweredEnergy::compile_checked(ctx, spec) {
+        Ok(e) => Ok(Box::new(e)),
+        Err((why, None)) => Err(LowerFailure::Unsupported(why)),
+        Err((_, Some(invalid))) => Err(LowerFailure::Invalid(invalid)),
+    }
+}
+
 // ---------------------------------------------------------------------------
 // The evaluator's program
 // ---------------------------------------------------------------------------
@@ -1098,9 +1124,21 @@ pub struct LoweredEnergy {
 impl LoweredEnergy {
     /// Compile `spec`'s function (see [`lower_user_energy`]).
     pub fn compile(ctx: &NativeCallContext, spec: &UserSpec) -> Result<LoweredEnergy, String> {
+        Self::compile_checked(ctx, spec).map_err(|(why, _)| why)
+    }
+
+    /// [`compile`](Self::compile); the error also carries, when the function
+    /// reads a `params` key that does not exist, that message.
+    fn compile_checked(
+        ctx: &NativeCallContext,
+        spec: &UserSpec,
+    ) -> Result<LoweredEnergy, (String, Option<String>)> {
         let name = spec.fnptr.fn_name();
         if spec.fnptr.is_curried() {
-            return Err(format!("`{name}` is a closure or curried function pointer"));
+            return Err((
+                format!("`{name}` is a closure or curried function pointer"),
+                None,
+            ));
         }
         let mut script_fns = HashSet::new();
         let mut found = None;
@@ -1113,7 +1151,10 @@ impl LoweredEnergy {
             }
         }
         let def = found.ok_or_else(|| {
-            format!("no script function `{name}` with 3 parameters (node, mesh, params)")
+            (
+                format!("no script function `{name}` with 3 parameters (node, mesh, params)"),
+                None,
+            )
         })?;
         let body = body_statements(&def);
         let params = spec.params.flatten_clone();
@@ -1123,13 +1164,16 @@ impl LoweredEnergy {
             in_expr: 0,
             script_fns,
             params,
+            missing_key: std::cell::RefCell::new(None),
         };
         c.scope.push((def.params[0].to_string(), Binding::Node));
         c.scope.push((def.params[1].to_string(), Binding::Mesh));
         c.scope.push((def.params[2].to_string(), Binding::Params));
         let end = def.body.end_position();
         let mut tree = Vec::new();
-        c.tail_block(&body, end, &mut tree)?;
+        if let Err(why) = c.tail_block(&body, end, &mut tree) {
+            return Err((why, c.missing_key.take()));
+        }
 
         let locals = [c.n[0] as usize, c.n[1] as usize, c.n[2] as usize];
         let mut g = Gen::new(locals, None);
@@ -1137,8 +1181,11 @@ impl LoweredEnergy {
         let mut g = Gen::new(locals, Some(g));
         g.stmts(&tree);
         if g.max.iter().any(|&n| n > NREG) || g.ops.len() > u32::MAX as usize {
-            return Err(format!(
-                "`{name}` is too large for the native evaluator (more than {NREG} values of one type)"
+            return Err((
+                format!(
+                    "`{name}` is too large for the native evaluator (more than {NREG} values of one type)"
+                ),
+                None,
             ));
         }
         let mut f = Box::new([0.0; NREG]);
@@ -1388,6 +1435,9 @@ struct Compiler {
     script_fns: HashSet<(String, usize)>,
     /// The `params` argument.
     params: Dynamic,
+    /// Set when the function reads a `params` key that does not exist: an
+    /// error in the script, not a limit of the evaluator.
+    missing_key: std::cell::RefCell<Option<String>>,
 }
 
 impl Compiler {
@@ -2048,17 +2098,23 @@ impl Compiler {
 
     fn map_key(&self, m: &Map, what: &str, key: &str, pos: Position) -> Result<V, String> {
         let Some(v) = m.get(key) else {
-            return fail(
+            let r = fail(
                 pos,
                 format!(
-                    "params has no key `{key}` (`{what}.{key}`; the interpreter fails here too); keys: {}",
+                    "`{what}.{key}`: the energy's params have no key `{key}`; valid keys: {}",
                     if m.is_empty() {
-                        "none".to_string()
+                        "none (the params map is empty)".to_string()
                     } else {
                         m.keys().map(|k| k.as_str()).collect::<Vec<_>>().join(", ")
                     }
                 ),
             );
+            if let Err(msg) = &r {
+                self.missing_key
+                    .borrow_mut()
+                    .get_or_insert_with(|| msg.clone());
+            }
+            return r;
         };
         let v = v.flatten_clone();
         if let Some(inner) = v.read_lock::<Map>() {

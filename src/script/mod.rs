@@ -22,6 +22,9 @@ pub mod overrides;
 mod progress;
 pub mod user;
 
+/// One-line description of an energy's terms (as its `to_string`).
+pub use api_energy::describe as describe_energy;
+
 use rhai::{Engine, EvalAltResult, Position, Scope, AST};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
