@@ -107,17 +107,21 @@ enum Command {
     },
     /// Render an egg file as a shaded PNG (coloured by mean curvature) and an SVG cross-section.
     #[command(
-        after_help = "Examples:\n  flippy render out/biconcave.json\n  flippy render out/biconcave.json --view side --out pictures/shape.png"
+        after_help = "Examples:\n  flippy render out/biconcave.json\n  flippy render out/biconcave.json --view x --out pictures\n  flippy render hand_made.json --repair\n\nWrites EGG-NAME.png and EGG-NAME_section.svg in --out; an existing file is never\noverwritten (the new pictures get the next free name, EGG-NAME-2.png, ...)."
     )]
     Render {
         /// The egg file.
         egg: PathBuf,
-        /// View: oblique (default), side, top, x, -x, y, -y, z, -z or a direction \"1,0.5,0.2\".
-        #[arg(long, default_value = "oblique")]
+        /// View: oblique, x, -x, y, -y, z, -z, or a direction such as 1,0.5,0.2.
+        #[arg(long, default_value = "oblique", value_parser = parse_view_arg)]
         view: String,
-        /// Output PNG (default: the egg's name with .png); the cross-section goes beside it as _section.svg.
+        /// Output directory (default: the egg's directory).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Put each neighbour ring in cyclic order and orient the surface
+        /// outward before rendering (for hand-written eggs).
+        #[arg(long)]
+        repair: bool,
     },
     /// Charts that compare methods: accuracy against cost, and stability under hard
     /// conditions, of each bending scheme.
@@ -172,6 +176,11 @@ fn parse_set(s: &str) -> Result<(String, String), String> {
     }
 }
 
+/// A `--view` that the renderer accepts (the error lists the valid views).
+fn parse_view_arg(s: &str) -> Result<String, String> {
+    flippy::io::render::parse_view(s).map(|_| s.to_string())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let code = match cli.command {
@@ -214,7 +223,12 @@ fn main() -> ExitCode {
                 cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict)
             }
         }
-        Command::Render { egg, view, out } => cli::render::render(&egg, &view, out),
+        Command::Render {
+            egg,
+            view,
+            out,
+            repair,
+        } => cli::render::render(&egg, &view, out, repair),
         Command::Chart { which } => match which {
             ChartCommand::Accuracy { out, quick } => cli::chart::accuracy_command(out, quick),
             ChartCommand::Stability {

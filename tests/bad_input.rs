@@ -325,6 +325,12 @@ fn catalogue() -> Vec<Case> {
         Case::script("unknown_flip_mode", &with_params("l_min: 1.0, l_max: 1.6, flip_mode: \"random\""), &["unknown flip mode \"random\""]),
         // ---- scripts: impossible meshes and nodes ----
         Case::script("icosphere_negative_radius", "let m = icosphere(2, -3.0);\n", &["icosphere radius must be a positive finite number, got -3"]),
+        Case::script("icosphere_too_fine", "let m = icosphere(201, 3.0);\n", &["n_triang = 201 is too large (at most 200, i.e. 404,012 nodes)"]),
+        Case::script(
+            "custom_energy_params_typo",
+            "fn e(node, mesh, params) { params.kapa * node.area }\nlet m = icosphere(1, icosphere_radius(1, 1.1));\nlet en = custom_energy(Fn(\"e\"), #{ kappa: 1.0 });\n",
+            &["case.rhai:3:", "custom_energy: energy function `e`", "line 1: `params.kapa`", "no key `kapa`", "valid keys: kappa"],
+        ),
         Case::script("icosphere_negative_level", "let m = icosphere(-1, 3.0);\n", &["icosphere: n_triang must be ≥ 0, got -1"]),
         Case::script("planar_patch_2x2", "let m = planar_patch(2, 2, 1.0);\n", &["planar patch needs at least 3 × 3 nodes, got 2 × 2"]),
         Case::script("periodic_patch_odd_ny", "let m = periodic_patch(6, 5, 1.0);\n", &["periodic patch needs nx ≥ 4 and an even ny ≥ 4, got 6 × 5"]),
@@ -448,7 +454,21 @@ fn catalogue() -> Vec<Case> {
         Case::load("egg_asymmetric_ring", "e.json", egg_with(|e| {
             ring(e, "3").pop();
         }), "load_egg", &["lists node 3 as a neighbour, but node 3 does not list node"]),
-        Case::load("egg_broken_ring_order", "e.json", egg_with(|e| ring(e, "5").swap(0, 1)), "load_egg", &["e.json: invalid mesh: node", "is not seen with the same orientation"]),
+        Case::load("egg_broken_ring_order", "e.json", egg_with(|e| ring(e, "5").swap(0, 1)), "load_egg", &["e.json: invalid mesh: node", "is not seen with the same orientation", "load_egg(path, #{ repair: true })", "flippy render --repair"]),
+        // The cause, not the symptom ("node 11 lists node 6, but node 6 does not list node 11").
+        Case::load("egg_valence_two", "e.json", egg_with(|e| {
+            ring(e, "6").truncate(2);
+        }), "load_egg", &["node 6, field `nn_ids`", "only 2 neighbours", "at least 3"]),
+        // JSON has no NaN: the syntax error names the node and key it is in.
+        Case::load("egg_nan_position", "e.json", String::from_utf8(egg_with(|e| e["3"]["pos"][0] = json!("@NAN@"))).unwrap().replace("\"@NAN@\"", "NaN").into_bytes(), "load_egg", &["node 3, field `pos`", "`NaN` is not valid JSON"]),
+        // A repair that would have to guess is refused.
+        Case::script(
+            "egg_repair_pinched_vertex",
+            "let m = load_egg(\"{in}/e.json\", #{ repair: true });\n",
+            &["case.rhai:1:", "cannot repair", "more than one cycle"],
+        )
+        .input("e.json", pinched_vertex()),
+        Case::script("egg_repair_option_typo", "let m = load_egg(\"{in}/e.json\", #{ repiar: true });\n", &["load_egg: unknown parameter `repiar`", "valid keys: repair"]).input("e.json", bytes(&egg())),
         Case::load("egg_inward", "e.json", egg_with(|e| {
             for node in e.as_object_mut().unwrap().values_mut() {
                 node["nn_ids"].as_array_mut().unwrap().reverse();
@@ -511,7 +531,11 @@ fn catalogue() -> Vec<Case> {
         Case::cli("missing_script", &["run", "{in}/nope.rhai", "--out", "{out}"], &["cannot read script", "nope.rhai"]),
         Case::cli("resume_missing_file", &["run", "{script}", "--resume", "{in}/nope.json", "--out", "{out}"], &["checkpoint", "nope.json does not exist"]),
         Case::cli("check_missing_path", &["check", "{in}/nope_dir", "--out", "{out}"], &["nope_dir does not exist"]),
-        Case::cli("check_nothing_to_run", &["check", "{in}", "--out", "{out}"], &["0 passed, 0 failed"]).code(1),
+        Case::cli("check_nothing_to_run", &["check", "{in}", "--out", "{out}"], &["no check scripts found", "holds no .rhai files"]).code(1),
+        Case::cli("render_unknown_view", &["render", "{in}/e.json", "--view", "bogus", "--out", "{out}"], &["unknown view 'bogus'", "oblique", "-x", "1,0.5,0.2"]).input("e.json", bytes(&egg())),
+        Case::cli("render_out_is_a_file", &["render", "{in}/e.json", "--out", "{in}/e.json"], &["is a file", "--out names the output directory"]).input("e.json", bytes(&egg())),
+        Case::cli("render_broken_ring_order", &["render", "{in}/e.json", "--out", "{out}"], &["is not seen with the same orientation", "--repair"]).input("e.json", egg_with(|e| ring(e, "5").swap(0, 1))).code(SCRIPT_ERROR),
+        Case::script("max_operations", "let x = 0;\nwhile true { x += 1; }\n", &["case.rhai:2:", "more than 1000 operations", "--max-operations 10000", "--max-operations 0"]).args(&["--max-operations", "1000"]),
         Case::cli("no_subcommand", &[], &["Usage: flippy <COMMAND>"]),
         Case::cli("unknown_bench", &["bench", "spherical"], &["invalid value 'spherical'"]),
     ]
@@ -688,6 +712,7 @@ fn run_case_in_process(c: &Case) -> Option<Result<(), String>> {
             }
             "--resume" => opts.resume = Some(subst(args.next().unwrap()).into()),
             "--checkpoint-every" => opts.checkpoint_every = args.next().unwrap().parse().unwrap(),
+            "--max-operations" => opts.max_operations = args.next().unwrap().parse().unwrap(),
             other => panic!("{}: cannot replay flag {other} in process", c.name),
         }
     }

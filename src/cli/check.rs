@@ -56,6 +56,21 @@ pub fn check(paths: &[PathBuf], out_dir: &Path) -> i32 {
             return 2;
         }
     };
+    if files.is_empty() {
+        let names: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        eprintln!(
+            "error: no check scripts found: {} holds no .rhai files",
+            names.join(", ")
+        );
+        return 1;
+    }
+    if out_dir.is_file() {
+        eprintln!(
+            "error: --out {} is a file; --out names the directory the checks write into",
+            out_dir.display()
+        );
+        return 2;
+    }
     let (mut passed, mut failed) = (0, 0);
     for f in &files {
         match run_one(f, out_dir) {
@@ -73,5 +88,5 @@ pub fn check(paths: &[PathBuf], out_dir: &Path) -> i32 {
         }
     }
     println!("{passed} passed, {failed} failed");
-    i32::from(failed > 0 || files.is_empty())
+    i32::from(failed > 0)
 }

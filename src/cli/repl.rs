@@ -9,7 +9,7 @@
 //! entry (or a `:load`ed file) is shown with that entry's name and line.
 
 use crate::script::handles::{EnergySpec, McHandle, MeshHandle, NodeView};
-use crate::script::{api_docs, describe_eval_error, format_error, RunOptions, ScriptHost};
+use crate::script::{api_docs, format_error, RunOptions, ScriptHost};
 use rhai::{Dynamic, Engine, EvalAltResult, Scope, Token, AST};
 use rustyline::completion::{Completer, Pair};
 use rustyline::error::ReadlineError;
@@ -213,14 +213,14 @@ impl Repl {
             inner = err;
         }
         let Some(&(innermost, _)) = calls.last() else {
-            return describe_eval_error(&here.name, &here.source, e);
+            return self.host.describe(&here.name, &here.source, e);
         };
         let home = self.defined_in.get(innermost).copied().unwrap_or(index);
         if home == index || inner.position().is_none() {
-            return describe_eval_error(&here.name, &here.source, e);
+            return self.host.describe(&here.name, &here.source, e);
         }
         let def = &self.entries[home];
-        let mut report = describe_eval_error(&def.name, &def.source, inner);
+        let mut report = self.host.describe(&def.name, &def.source, inner);
         let called = format_error(
             &here.name,
             &here.source,

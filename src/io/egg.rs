@@ -149,21 +149,32 @@ impl std::error::Error for EggError {}
 /// rejected so that a typo cannot silently drop data. The cyclic orientation of
 /// `nn_ids` is not checked here; that is the mesh's `validate()`.
 pub fn parse_egg(text: &str) -> Result<Egg, EggError> {
-    let root = json::parse(text).map_err(|e| EggError {
-        kind: if e.truncated {
-            EggErrorKind::Truncated
+    let root = json::parse(text).map_err(|e| {
+        // A syntax error inside a node (a `NaN` position, a stray comma)
+        // names that node and field, found from the text before the error.
+        let (node, field) = if e.truncated {
+            (None, None)
         } else {
-            EggErrorKind::Syntax
-        },
-        node: None,
-        field: None,
-        line: Some(e.line),
-        column: Some(e.column),
-        message: if e.truncated {
-            format!("truncated egg: {}", e.message)
-        } else {
-            format!("JSON syntax error: {}", e.message)
-        },
+            enclosing_node_and_field(&text[..e.offset.min(text.len())])
+        };
+        EggError {
+            kind: if e.truncated {
+                EggErrorKind::Truncated
+            } else if node.is_some() {
+                EggErrorKind::Field
+            } else {
+                EggErrorKind::Syntax
+            },
+            node,
+            field,
+            line: Some(e.line),
+            column: Some(e.column),
+            message: if e.truncated {
+                format!("truncated egg: {}", e.message)
+            } else {
+                format!("JSON syntax error: {}", e.message)
+            },
+        }
     })?;
     let cx = Cx { text };
     let members = match root.value {
@@ -480,8 +491,32 @@ impl Cx<'_> {
             })
             .collect();
         for (i, node) in nodes.iter().enumerate() {
+            if node.nn_ids.len() > crate::mesh::MAX_VALENCE {
+                return Err(topo(
+                    i,
+                    format!(
+                        "{} neighbours; at most {} are supported",
+                        node.nn_ids.len(),
+                        crate::mesh::MAX_VALENCE
+                    ),
+                ));
+            }
+        }
+        for (i, node) in nodes.iter().enumerate() {
             for &j in &node.nn_ids {
                 if sorted[j as usize].binary_search(&(i as u32)).is_err() {
+                    let ring_j = &nodes[j as usize].nn_ids;
+                    if ring_j.len() < 3 {
+                        // The asymmetry is a symptom: node j lost neighbours.
+                        return Err(topo(
+                            j as usize,
+                            format!(
+                                "only {} neighbours ({}): a node needs at least 3 (2 only at a corner of a framed patch), and node {i} lists node {j} as a neighbour but node {j} does not list node {i}",
+                                ring_j.len(),
+                                ring_j.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(", "),
+                            ),
+                        ));
+                    }
                     return Err(topo(
                         i,
                         format!("node {i} lists node {j} as a neighbour, but node {j} does not list node {i}"),
@@ -491,6 +526,51 @@ impl Cx<'_> {
         }
         Ok(())
     }
+}
+
+/// The node id and field a position in an egg's text is inside, by the keys
+/// of the enclosing top-level and node objects (strings and escapes skipped).
+fn enclosing_node_and_field(before: &str) -> (Option<usize>, Option<String>) {
+    // Per open container: whether it is an object, and its latest key.
+    let mut stack: Vec<(bool, Option<String>)> = Vec::new();
+    let mut last_string: Option<String> = None;
+    let mut chars = before.chars();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' => {
+                let mut s = String::new();
+                while let Some(d) = chars.next() {
+                    match d {
+                        '\\' => {
+                            chars.next();
+                        }
+                        '"' => break,
+                        _ => s.push(d),
+                    }
+                }
+                last_string = Some(s);
+            }
+            ':' => {
+                if let Some((true, key)) = stack.last_mut() {
+                    *key = last_string.take();
+                }
+            }
+            '{' => stack.push((true, None)),
+            '[' => stack.push((false, None)),
+            '}' | ']' => {
+                stack.pop();
+            }
+            _ => {}
+        }
+    }
+    let key = |level: usize| {
+        stack
+            .get(level)
+            .and_then(|(obj, k)| obj.then(|| k.clone()).flatten())
+    };
+    let node = key(0).and_then(|k| parse_id_key(&k));
+    let field = node.and(key(1));
+    (node, field)
 }
 
 /// Parses a top-level key as a node id: canonical decimal only, so "01" and "1"

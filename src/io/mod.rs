@@ -17,6 +17,7 @@ pub mod json;
 pub mod obj;
 pub mod ply;
 pub mod render;
+pub mod repair;
 pub mod vtk;
 
 /// A triangle mesh as plain data: vertex positions and 0-based triangles.

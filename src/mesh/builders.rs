@@ -34,9 +34,13 @@ pub fn icosphere(n_triang: usize, r: f64) -> Result<Mesh, MeshError> {
             "icosphere radius must be a positive finite number, got {r}"
         )));
     }
-    if n_triang > 200 {
+    const MAX_N_TRIANG: usize = 200;
+    if n_triang > MAX_N_TRIANG {
+        // An icosphere of level n has 10 (n + 1)² + 2 nodes.
+        let most = 10 * (MAX_N_TRIANG + 1).pow(2) + 2;
         return Err(MeshError::global(format!(
-            "n_triang = {n_triang} is too large (at most 200, i.e. 404,022 nodes)"
+            "n_triang = {n_triang} is too large (at most {MAX_N_TRIANG}, i.e. {} nodes)",
+            thousands(most)
         )));
     }
     let m = n_triang + 1;
@@ -243,4 +247,17 @@ pub fn periodic_patch(nx: usize, ny: usize, spacing: f64) -> Result<Mesh, MeshEr
     let lx = nx as f64 * spacing;
     let ly = ny as f64 * spacing * 3f64.sqrt() / 2.0;
     Mesh::from_rings(pos, rings, frame, Boundary::Periodic { lx, ly })
+}
+
+/// `n` with a comma between each group of three digits (404,012).
+fn thousands(n: usize) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (k, c) in digits.chars().enumerate() {
+        if k > 0 && (digits.len() - k) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
 }

@@ -83,6 +83,10 @@ pub fn rings_from_triangles(
     Ok((rings, open))
 }
 
+/// The most neighbours a node may have: the geometry kernel stores ring
+/// lengths in 16 bits (`geometry/slab.rs`), so validation refuses more.
+pub const MAX_VALENCE: usize = u16::MAX as usize;
+
 impl Mesh {
     /// Check manifoldness, orientation, frame flags and the Euler
     /// characteristic; the error names the first bad node.
@@ -95,6 +99,15 @@ impl Mesh {
                 return Err(MeshError::at(
                     i,
                     "has an open neighbour ring (rim node) but the surface is not a framed patch",
+                ));
+            }
+            if ring.len() > MAX_VALENCE {
+                return Err(MeshError::at(
+                    i,
+                    format!(
+                        "has {} neighbours; at most {MAX_VALENCE} are supported",
+                        ring.len()
+                    ),
                 ));
             }
             let min = if closed { 3 } else { 2 };

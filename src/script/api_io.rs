@@ -6,7 +6,7 @@ use super::convert::{err, lift, number, type_name, Params, SResult};
 use super::handles::{McHandle, MeshHandle};
 use super::Ctx;
 use crate::geometry::Membrane;
-use crate::io::{atomic::write_atomic, checkpoint, csv::CsvTrace, obj, ply, render, vtk};
+use crate::io::{atomic::write_atomic, checkpoint, csv::CsvTrace, obj, ply, render, repair, vtk};
 use crate::mesh::{rings_from_triangles, Boundary, Mesh, Vec3};
 use rhai::{Engine, Map};
 use std::cell::RefCell;
@@ -260,9 +260,27 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         },
     );
     engine.register_fn("load_egg", |path: &str| -> SResult<MeshHandle> {
-        let m = lift(checkpoint::load_egg(Path::new(path)))?;
+        let m = lift(checkpoint::load_egg(Path::new(path)).map_err(|e| repair::with_hint(&e)))?;
         Ok(MeshHandle(Rc::new(RefCell::new(m))))
     });
+    // `load_egg(path, #{ repair: true })`: order and orient the rings first.
+    let c = ctx.clone();
+    engine.register_fn(
+        "load_egg",
+        move |path: &str, options: Map| -> SResult<MeshHandle> {
+            let p = Params::new("load_egg", options, &["repair"])?;
+            if !p.bool_or("repair", false)? {
+                let m =
+                    lift(checkpoint::load_egg(Path::new(path)).map_err(|e| repair::with_hint(&e)))?;
+                return Ok(MeshHandle(Rc::new(RefCell::new(m))));
+            }
+            let (m, report) = lift(repair::load_egg_repaired(Path::new(path)))?;
+            if report != Default::default() && !c.opts.quiet {
+                c.notice(format!("load_egg: {path}: {}", repair::describe(&report)));
+            }
+            Ok(MeshHandle(Rc::new(RefCell::new(m))))
+        },
+    );
     let c = ctx.clone();
     engine.register_fn(
         "save_vtk",

@@ -215,7 +215,30 @@ impl ScriptHost {
         let ast = self.compile(name, source)?;
         self.engine
             .run_ast_with_scope(scope, &ast)
-            .map_err(|e| describe_eval_error(name, source, &e))
+            .map_err(|e| self.describe(name, source, &e))
+    }
+
+    /// [`describe_eval_error`], with the operations limit named (Rhai only
+    /// says "Too many operations").
+    pub fn describe(&self, name: &str, source: &str, e: &EvalAltResult) -> String {
+        let mut innermost = e;
+        while let EvalAltResult::ErrorInFunctionCall(_, _, inner, _) = innermost {
+            innermost = inner;
+        }
+        if let EvalAltResult::ErrorTooManyOperations(pos) = innermost {
+            let pos = if pos.is_none() { e.position() } else { *pos };
+            return format_error(
+                name,
+                source,
+                pos,
+                &format!(
+                    "the script ran more than {} operations, the limit set by --max-operations; raise it (e.g. --max-operations {}) or pass --max-operations 0 for no limit",
+                    self.ctx.opts.max_operations,
+                    self.ctx.opts.max_operations.saturating_mul(10)
+                ),
+            );
+        }
+        describe_eval_error(name, source, e)
     }
 }
 
@@ -278,7 +301,8 @@ fn plain_message(e: &EvalAltResult) -> String {
 pub fn format_error(name: &str, source: &str, pos: Position, msg: &str) -> String {
     match (pos.line(), pos.position()) {
         (Some(line), col) => {
-            let col = col.unwrap_or(1);
+            // Rhai puts some positions (the end of input) at column 0; users count from 1.
+            let col = col.unwrap_or(1).max(1);
             let text = source.lines().nth(line - 1).unwrap_or("");
             format!(
                 "{name}:{line}:{col}: error: {msg}\n  {line:>4} | {text}\n       | {caret:>width$}",
