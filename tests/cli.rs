@@ -304,3 +304,63 @@ fn render_writes_a_png_and_a_section_from_an_egg() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
 }
+
+#[test]
+fn render_repairs_on_request_and_never_overwrites() {
+    use flippy::geometry::Membrane;
+    use flippy::io::checkpoint::membrane_to_egg;
+    use flippy::io::egg::egg_to_json;
+    let d = tmp("render_repair");
+    let mesh = flippy::mesh::icosphere(2, 3.0).unwrap();
+    let mut nodes = membrane_to_egg(&Membrane::new(mesh));
+    // Rings listed out of cyclic order and in both directions, as in
+    // hand-written eggs.
+    for (i, n) in nodes.iter_mut().enumerate() {
+        n.nn_ids.swap(0, 2);
+        if i % 2 == 0 {
+            n.nn_ids.reverse();
+        }
+    }
+    let egg = d.join("hand.json");
+    std::fs::write(&egg, egg_to_json(&nodes)).unwrap();
+    let render = |extra: &[&str]| {
+        flippy()
+            .arg("render")
+            .arg(&egg)
+            .args(["--out", d.join("pics").to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let refused = render(&[]);
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("--repair"),
+        "the refusal says how to repair: {err}"
+    );
+    let first = render(&["--repair"]);
+    let out = String::from_utf8_lossy(&first.stdout);
+    assert!(
+        first.status.success(),
+        "{out} {}",
+        String::from_utf8_lossy(&first.stderr)
+    );
+    assert!(out.contains("put in cyclic order"), "{out}");
+    let png = d.join("pics/hand.png");
+    let before = std::fs::read(&png).expect("hand.png written into the --out directory");
+    assert!(d.join("pics/hand_section.svg").exists());
+    let second = render(&["--repair", "--view", "x"]);
+    let out = String::from_utf8_lossy(&second.stdout);
+    assert!(second.status.success(), "{out}");
+    assert!(
+        out.contains("not overwritten") && out.contains("hand-2.png"),
+        "{out}"
+    );
+    assert_eq!(
+        std::fs::read(&png).unwrap(),
+        before,
+        "the first picture is untouched"
+    );
+    assert!(d.join("pics/hand-2_section.svg").exists());
+}

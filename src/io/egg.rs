@@ -116,7 +116,9 @@ impl fmt::Display for EggError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let mut wrote = false;
         // Layout messages name their nodes themselves ("node 17 is missing").
-        if let (Some(node), EggErrorKind::Field | EggErrorKind::Topology) = (self.node, self.kind) {
+        if let (Some(node), EggErrorKind::Field | EggErrorKind::Topology | EggErrorKind::Syntax) =
+            (self.node, self.kind)
+        {
             write!(f, "node {node}")?;
             wrote = true;
         }
@@ -160,8 +162,6 @@ pub fn parse_egg(text: &str) -> Result<Egg, EggError> {
         EggError {
             kind: if e.truncated {
                 EggErrorKind::Truncated
-            } else if node.is_some() {
-                EggErrorKind::Field
             } else {
                 EggErrorKind::Syntax
             },
@@ -568,9 +568,12 @@ fn enclosing_node_and_field(before: &str) -> (Option<usize>, Option<String>) {
             .get(level)
             .and_then(|(obj, k)| obj.then(|| k.clone()).flatten())
     };
-    let node = key(0).and_then(|k| parse_id_key(&k));
-    let field = node.and(key(1));
-    (node, field)
+    // Only inside a field's value: elsewhere (between nodes or keys) the
+    // line and column say enough.
+    match (key(0).and_then(|k| parse_id_key(&k)), key(1)) {
+        (Some(node), Some(field)) => (Some(node), Some(field)),
+        _ => (None, None),
+    }
 }
 
 /// Parses a top-level key as a node id: canonical decimal only, so "01" and "1"
@@ -1008,7 +1011,7 @@ mod tests {
             (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, 0]"), Field, Some(1), Some("pos"), Some(3), "expected an array of 3 numbers, found an array of 2 elements"),
             (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, \"NaN\", 0]"), Field, Some(1), Some("pos"), Some(3), "element 1: expected a number, found the string \"NaN\" (numbers must not be quoted"),
             (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, null, 0]"), Field, Some(1), Some("pos"), Some(3), "writes NaN and infinities as null"),
-            (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, NaN, 0]"), Syntax, None, None, Some(3), "JSON has no NaN"),
+            (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, NaN, 0]"), Syntax, Some(1), Some("pos"), Some(3), "JSON has no NaN"),
             (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, 1e999, 0]"), Field, Some(1), Some("pos"), Some(3), "1e999 is outside the range of a finite double"),
             (tetra_with("\"pos\": [1, 0, 0]", "\"pos\": [1, true, 0]"), Field, Some(1), Some("pos"), Some(3), "element 1: expected a number, found the boolean true"),
             (tetra_with("\"pos\": [1, 0, 0], ", ""), Field, Some(1), Some("pos"), Some(3), "missing required field"),

@@ -334,6 +334,21 @@ mod tests {
     }
 
     #[test]
+    fn a_node_with_more_than_65535_neighbours_is_refused_not_a_panic() {
+        // The geometry kernel keeps ring lengths in 16 bits and used to
+        // panic ("valence below 2^16") on such a hub.
+        let n = MAX_VALENCE + 2;
+        let pos = (0..n).map(|k| Vec3::new(k as f64, 0.0, 0.0)).collect();
+        let mut rings = vec![vec![0u32]; n];
+        rings[0] = (1..n as u32).collect();
+        let e = message(from_rings(pos, rings));
+        assert!(
+            e.contains("node 0") && e.contains("has 65536 neighbours; at most 65535"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn inward_oriented_surface_is_rejected() {
         let (pos, tris) = tetra();
         let inward: Vec<[u32; 3]> = tris.iter().map(|&[a, b, c]| [a, c, b]).collect();
