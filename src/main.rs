@@ -112,7 +112,7 @@ enum Command {
     Render {
         /// The egg file.
         egg: PathBuf,
-        /// View: oblique, x, -x, y, -y, z, -z, or a direction such as 1,0.5,0.2.
+        /// View: oblique, side, top, x, -x, y, -y, z, -z, or a direction such as 1,0.5,0.2.
         #[arg(long, default_value = "oblique", value_parser = parse_view_arg)]
         view: String,
         /// Output directory (default: the egg's directory).
@@ -178,7 +178,13 @@ fn parse_set(s: &str) -> Result<(String, String), String> {
 
 /// A `--view` that the renderer accepts (the error lists the valid views).
 fn parse_view_arg(s: &str) -> Result<String, String> {
-    flippy::io::render::parse_view(s).map(|_| s.to_string())
+    // `side` and `top` are resolved against the shape by the script API.
+    match s.trim().to_ascii_lowercase().as_str() {
+        "side" | "top" => Ok(s.to_string()),
+        _ => flippy::io::render::parse_view(s)
+            .map(|_| s.to_string())
+            .map_err(|e| format!("{e}, side (along the largest extent) or top")),
+    }
 }
 
 fn main() -> ExitCode {

@@ -277,7 +277,8 @@ fn render_writes_a_png_and_a_section_from_an_egg() {
         env!("CARGO_MANIFEST_DIR"),
         "/tests/fixtures/cpp/n3_squashed_sphere.json"
     );
-    let png = d.join("shape.png");
+    // --out is the directory; the pictures are named after the egg.
+    let png = d.join("n3_squashed_sphere.png");
     let out = flippy()
         .args([
             "render",
@@ -285,7 +286,7 @@ fn render_writes_a_png_and_a_section_from_an_egg() {
             "--view",
             "side",
             "--out",
-            png.to_str().unwrap(),
+            d.to_str().unwrap(),
         ])
         .output()
         .unwrap();
@@ -295,9 +296,11 @@ fn render_writes_a_png_and_a_section_from_an_egg() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
-    assert!(std::fs::read_to_string(d.join("shape_section.svg"))
-        .unwrap()
-        .contains("<svg"));
+    assert!(
+        std::fs::read_to_string(d.join("n3_squashed_sphere_section.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
     let out = flippy()
         .args(["render", d.join("missing.json").to_str().unwrap()])
         .output()

@@ -219,7 +219,7 @@ mod tests {
                 let j = (lcg(&mut s) as usize) % (k + 1);
                 r.swap(k, j);
             }
-            if lcg(&mut s) % 2 == 0 {
+            if lcg(&mut s).is_multiple_of(2) {
                 r.reverse();
             }
         }

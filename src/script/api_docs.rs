@@ -104,7 +104,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("resume", "resume(mesh, energy, path) -> Updater", "continue from a checkpoint (bit-identical)"),
     // files
     ("save_egg", "save_egg(mesh, path)", "C++ flippy egg JSON"),
-    ("load_egg", "load_egg(path) -> Mesh", "read an egg (geometry recomputed)"),
+    ("load_egg", "load_egg(path [, #{repair}]) -> Mesh", "read an egg (geometry recomputed); repair: true first puts each neighbour ring in cyclic order and orients the closed surface outward (refused when that would be a guess)"),
     ("save_vtk", "save_vtk(mesh, path)", "VTK polydata with curvature, area, energy, c0"),
     ("save_ply", "save_ply(mesh, path)", "PLY mesh"),
     ("save_obj", "save_obj(mesh, path)", "OBJ mesh"),
