@@ -28,6 +28,7 @@ pub mod egg;
 pub mod json;
 pub mod obj;
 pub mod ply;
+pub mod repair;
 pub mod vtk;
 pub mod vtu;
 

@@ -104,7 +104,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("resume", "resume(mesh, energy, path) -> Updater", "continue from a checkpoint (bit-identical)"),
     // files
     ("save_egg", "save_egg(mesh, path)", "C++ flippy egg JSON"),
-    ("load_egg", "load_egg(path) -> Mesh", "read an egg (geometry recomputed)"),
+    ("load_egg", "load_egg(path [, #{repair}]) -> Mesh", "read an egg (geometry recomputed); repair: true first puts each neighbour ring in cyclic order and orients the closed surface outward (refused when that would be a guess)"),
     ("save_vtk", "save_vtk(mesh, path)", "legacy VTK (ASCII unstructured grid of triangles) with per-node mean_curvature, area, unit_bending_energy, c0, frame, curvature_vector"),
     ("save_vtu", "save_vtu(mesh, path)", "VTK XML UnstructuredGrid (.vtu) with the same per-node arrays as save_vtk"),
     ("trajectory", "trajectory(mc, path, #{every})", "ParaView time series: a .vtu frame of mc's mesh every `every` sweeps (for path \"traj\": traj/traj_000001000.vtu at sweep 1000; one at once if the sweep count is a multiple), listed with the sweep as time in traj.pvd, which is rewritten atomically after each frame; a resumed run keeps the frames up to its sweep and appends"),

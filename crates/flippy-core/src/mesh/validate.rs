@@ -83,6 +83,10 @@ pub fn rings_from_triangles(
     Ok((rings, open))
 }
 
+/// The most neighbours a node may have: the geometry kernel stores ring
+/// lengths in 16 bits (`geometry/slab.rs`), so validation refuses more.
+pub const MAX_VALENCE: usize = u16::MAX as usize;
+
 impl Mesh {
     /// Check manifoldness, orientation, frame flags and the Euler
     /// characteristic; the error names the first bad node.
@@ -95,6 +99,15 @@ impl Mesh {
                 return Err(MeshError::at(
                     i,
                     "has an open neighbour ring (rim node) but the surface is not a framed patch",
+                ));
+            }
+            if ring.len() > MAX_VALENCE {
+                return Err(MeshError::at(
+                    i,
+                    format!(
+                        "has {} neighbours; at most {MAX_VALENCE} are supported",
+                        ring.len()
+                    ),
                 ));
             }
             let min = if closed { 3 } else { 2 };
@@ -316,6 +329,21 @@ mod tests {
         ));
         assert!(
             e.contains("4 positions but 4 neighbour rings and 3 frame flags"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_node_with_more_than_65535_neighbours_is_refused_not_a_panic() {
+        // The geometry kernel keeps ring lengths in 16 bits and used to
+        // panic ("valence below 2^16") on such a hub.
+        let n = MAX_VALENCE + 2;
+        let pos = (0..n).map(|k| Vec3::new(k as f64, 0.0, 0.0)).collect();
+        let mut rings = vec![vec![0u32]; n];
+        rings[0] = (1..n as u32).collect();
+        let e = message(from_rings(pos, rings));
+        assert!(
+            e.contains("node 0") && e.contains("has 65536 neighbours; at most 65535"),
             "{e}"
         );
     }
