@@ -3,7 +3,7 @@
 //! invariants of a run that mixes box, node and flip moves, and the errors of
 //! scenes that cannot have a box.
 
-use flippy::energy::Energy;
+use flippy::energy::{Energy, Particle, ParticleAxes};
 use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Outcome, Updater};
 use flippy::mesh::{icosphere, periodic_patch, Boundary, Vec3};
@@ -29,8 +29,31 @@ fn projected_area(m: &Membrane) -> f64 {
 /// ⟨A⟩ and ⟨A²⟩ against a quadrature in ln s (step 10⁻⁴, each point's energy
 /// from scratch), within 4 standard errors; the measure A^N instead of
 /// A^{N+1} must be more than 6 errors away (the test can tell them apart).
+///
+/// At kT = 0.4, 1 and 2.5, with κ and τ scaled by kT: the exact distribution
+/// is then the same at every temperature, while the engine's kT changes, so a
+/// box acceptance that drops kT (or applies it to the Jacobian term too)
+/// samples another distribution at kT ≠ 1.
+///
+/// With a particle that moves in x and y (it scales with the box, so it is
+/// one more in-plane coordinate pair of the configuration), far above the
+/// patch (no contact), the measure is A^{N+2}; a box move that forgot the
+/// particle (A^{N+1}) must be more than 6 errors away.
 #[test]
 fn box_moves_sample_the_exact_projected_area_distribution() {
+    // Full length at kT = 1 (where the one-power-less control is asserted);
+    // a quarter at the other temperatures, whose errors stay below 0.5 %.
+    for (kt, seed, samples, particle) in [
+        (1.0, 21, 1 << 18, false),
+        (0.4, 22, 1 << 16, false),
+        (2.5, 23, 1 << 16, false),
+        (1.0, 24, 1 << 18, true),
+    ] {
+        box_moves_at(kt, seed, samples, particle);
+    }
+}
+
+fn box_moves_at(kt: f64, seed: u64, samples: usize, particle: bool) {
     // A rough 6 × 6 patch: random heights on the perfect lattice, so the
     // bending energy falls as the box grows (E ∝ s⁻² roughly) and the bond
     // window allows ln s ∈ [−0.26, 0.26].
@@ -44,18 +67,32 @@ fn box_moves_sample_the_exact_projected_area_distribution() {
         .collect();
     m.set_positions(pos);
     let rough = Energy {
-        kappa: Some(2.0),
+        kappa: Some(2.0 * kt),
+        particles: if particle {
+            vec![Particle {
+                center: [1.0, 2.0, 6.0],
+                radius: 1.0,
+                w: 1.0,
+                shell: 0.3,
+                step: 0.1,
+                axes: ParticleAxes::Xyz,
+            }]
+        } else {
+            Vec::new()
+        },
         ..Energy::default()
     };
-    let n = m.n_nodes() as f64;
+    // In-plane coordinate pairs that scale with the box.
+    let n = (m.n_nodes() + particle as usize) as f64;
     let a0 = projected_area(&m);
     // τ below kT (N + 1)/A₀ ≈ 0.7: the entropy pushes the box against l_max,
     // so the window's edge shapes the distribution too.
-    let tau = 0.45;
+    let tau = 0.45 * kt;
     let params = McParams {
+        kt,
         frame_tension: Some(tau),
         box_step: 0.04,
-        seed: 21,
+        seed,
         ..McParams::default()
     };
     // Quadrature over ε = ln s.
@@ -101,7 +138,6 @@ fn box_moves_sample_the_exact_projected_area_distribution() {
     let wrong_mean = s1w / zw;
 
     let mut mc = Updater::new(&m, rough, params).unwrap();
-    let samples = 1 << 18;
     let mut series = [vec![0.0; samples], vec![0.0; samples]];
     for _ in 0..5000 {
         mc.box_move(&mut m).unwrap();
@@ -119,22 +155,25 @@ fn box_moves_sample_the_exact_projected_area_distribution() {
         let (mean, se) = blocked_mean(&series[k]);
         let zs = (mean - exact[k]) / se;
         println!(
-            "{name}: sampled {mean:.5} ± {se:.5}, quadrature {:.5} ({zs:+.2} σ); acceptance {acc:.3}",
+            "kT = {kt}, particle {particle}: {name}: sampled {mean:.5} ± {se:.5}, quadrature {:.5} ({zs:+.2} σ); acceptance {acc:.3}",
             exact[k]
         );
         assert!(
             zs.abs() < 4.0,
-            "{name} = {mean} ± {se}, quadrature {}",
+            "kT = {kt}: {name} = {mean} ± {se}, quadrature {}",
             exact[k]
         );
         assert!(
             se < 0.005 * exact[k],
             "{name}: error {se} too large to test anything"
         );
-        if k == 0 {
+        if k == 0 && kt == 1.0 {
             let off = (mean - wrong_mean) / se;
-            println!("  with the measure A^N instead: {wrong_mean:.5} ({off:+.1} σ away)");
-            assert!(off.abs() > 6.0, "the test cannot tell A^N from A^(N+1)");
+            println!("  with the measure one power lower: {wrong_mean:.5} ({off:+.1} σ away)");
+            assert!(
+                off.abs() > 6.0,
+                "the test cannot tell the measure from one power lower"
+            );
         }
     }
 }
