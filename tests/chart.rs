@@ -39,7 +39,10 @@ fn tiny_chart_writes_files_and_meyer_sphere_error_is_design_value() {
     let csv = std::fs::read_to_string(out.join("accuracy.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + rows.len());
     assert_eq!(rows.len(), o.schemes.len() * Case::ALL.len());
-    // DESIGN.md §6: the Meyer scheme is −1.9 % low on the 162-node icosphere.
+    // The Meyer scheme is −1.9 % low on the 162-node icosphere: this code's
+    // figure, which tests/cpp_eggs.rs finds on the C++ flippy's own 162-node
+    // sphere too (`cpp_sphere_meyer_energy_is_1_9_percent_low`, after
+    // reproducing its stored Meyer energies to 1e-9).
     let sphere = rows
         .iter()
         .find(|r| r.scheme == Scheme::Meyer && r.case == Case::Sphere)

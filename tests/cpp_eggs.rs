@@ -8,10 +8,7 @@ use flippy::io::egg::{egg_to_json, parse_egg};
 use flippy::mesh::Vec3;
 
 fn fixture(name: &str) -> String {
-    let p = format!(
-        "{}/tests/fixtures/cpp/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    );
+    let p = format!("{}/tests/fixtures/cpp/{name}", env!("CARGO_MANIFEST_DIR"));
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
 }
 
@@ -77,4 +74,24 @@ fn biconcave_egg_reproduces_cpp_geometry() {
         7622.628397,
         222.5037417,
     );
+}
+
+/// The C++ flippy's own 162-node icosphere (its squashed-sphere egg with the
+/// squash undone, z / 0.8) has the Meyer unit bending energy 8π (1 − 1.9 %):
+/// the figure `tests/chart.rs` and the accuracy chart report for our
+/// icosphere(3), here on the independent program's mesh, whose stored Meyer
+/// energies (squashed) the tests above reproduce to 1e-9. Its nodes sit on
+/// the sphere only to 0.1 % (the C++ mesh is slightly irregular), hence the
+/// tolerance 0.2 %.
+#[test]
+fn cpp_sphere_meyer_energy_is_1_9_percent_low() {
+    let egg = parse_egg(&fixture("n3_squashed_sphere.json")).unwrap();
+    let mut m = membrane_from_egg(&egg, None).unwrap();
+    m.scale(Vec3::new(1.0, 1.0, 1.0 / 0.8));
+    let err = m.unit_bending_energy() / (8.0 * std::f64::consts::PI) - 1.0;
+    println!(
+        "C++ 162-node sphere: Meyer energy {:+.3} % from 8π",
+        100.0 * err
+    );
+    assert!((err + 0.019).abs() < 0.002, "Meyer error {err}");
 }

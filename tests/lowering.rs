@@ -470,6 +470,17 @@ let pn_energy = pn.energy;
 let anon = metropolis(mesh.copy(), custom_energy(|n, m, p| p.k * m.area, #{{k: 0.1}}), #{{l_min: 1.0, l_max: 1.7}});
 let anon_lowered = anon.lowered;
 anon.sweep(1);
+// The native terms on the same shapes (c0 = 0: the paper energy reads the
+// unit bending energy, without spontaneous curvature).
+let flat_c0 = |m| {{ let c = m.copy(); for i in 0..c.nodes {{ c.set_c0(i, 0.0); }} c }};
+let native = metropolis(flat_c0.call(mesh), helfrich(#{{kappa: 1.0}})
+    + area_constraint(#{{k: 10.0, target: params.A_t}}) + volume_constraint(#{{k: 10.0, target: params.V_t}}),
+    #{{l_min: 1.0, l_max: 1.7}});
+let e1_native = native.energy;
+// The per-node form's total is the function summed over the nodes, called here by the interpreter.
+let pn_sum = 0.0;
+let pm = pn.mesh;
+for i in 0..pm.nodes {{ pn_sum += per_node(pm.node(i), pm, #{{k: 2.0}}); }}
 "#
     );
     let mut scope = Scope::new();
@@ -479,7 +490,15 @@ anon.sweep(1);
         scope.get_value::<bool>("lowered").unwrap(),
         "the paper energy lowers"
     );
-    assert!(scope.get_value::<f64>("e1").unwrap().is_finite());
+    // The lowered paper energy is the native helfrich + area + volume constraints.
+    let (e1, e1_native) = (
+        scope.get_value::<f64>("e1").unwrap(),
+        scope.get_value::<f64>("e1_native").unwrap(),
+    );
+    assert!(
+        ((e1 - e1_native) / e1_native).abs() < 1e-10,
+        "paper energy {e1}, native terms {e1_native}"
+    );
     assert!(
         !scope.get_value::<bool>("slow_lowered").unwrap(),
         "a loop falls back to the interpreter"
@@ -493,7 +512,14 @@ anon.sweep(1);
         scope.get_value::<bool>("pn_lowered").unwrap(),
         "node_energy form lowers"
     );
-    assert!(scope.get_value::<f64>("pn_energy").unwrap().is_finite());
+    let (pn_e, pn_sum) = (
+        scope.get_value::<f64>("pn_energy").unwrap(),
+        scope.get_value::<f64>("pn_sum").unwrap(),
+    );
+    assert!(
+        pn_sum > 0.0 && ((pn_e - pn_sum) / pn_sum).abs() < 1e-10,
+        "per-node energy {pn_e}, the function summed over the nodes {pn_sum}"
+    );
     assert!(
         scope.get_value::<bool>("anon_lowered").unwrap(),
         "an anonymous function without captures lowers"

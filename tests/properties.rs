@@ -483,7 +483,17 @@ fn read_egg(text: &str, periodic: bool) {
     if let Ok(egg) = parse_egg(text) {
         let box_ = periodic.then_some((4.8, 4.0));
         if let Ok(m) = membrane_from_egg(&egg, box_) {
-            let _ = (m.area(), m.totals_from_scratch(), m.mesh().validate());
+            // What the loader accepts is a valid mesh whose kept totals are
+            // its geometry's (a damaged egg must be refused, not half-read).
+            m.mesh()
+                .validate()
+                .unwrap_or_else(|e| panic!("load_egg accepted an invalid mesh: {e}"));
+            let (kept, fresh) = (*m.totals(), m.totals_from_scratch());
+            assert!(
+                kept.area.to_bits() == fresh.area.to_bits()
+                    && kept.volume.to_bits() == fresh.volume.to_bits(),
+                "load_egg: kept totals {kept:?} differ from scratch {fresh:?}"
+            );
         }
     }
 }
@@ -495,6 +505,9 @@ fn read_checkpoint(text: &str) {
         return;
     };
     let Ok(m) = ck.membrane() else { return };
+    m.mesh()
+        .validate()
+        .unwrap_or_else(|e| panic!("a checkpoint rebuilt an invalid mesh: {e}"));
     if let Ok(mut upd) = Updater::new(&m, ck.energy.clone(), ck.updater.params.clone()) {
         let _ = upd.restore(&m, ck.updater.clone());
     }

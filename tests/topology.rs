@@ -1,30 +1,37 @@
-//! Topology survives random flips: Gauss–Bonnet (Σ angle defects = 2πχ to 1e-10),
-//! V − E + F = χ and `validate()` on a sphere, a framed patch and a periodic patch.
+//! Topology survives random flips: V − E + F = χ, `validate()` and a
+//! consistent orientation (every directed edge in exactly one triangle, its
+//! reverse in exactly one other unless the edge is on the rim) after every
+//! sweep, on a sphere, a framed patch and a periodic patch.
+//!
+//! (The sum of angle defects, 2π − Σθ per node, is not checked: it equals 2πχ
+//! for any closed triangulation whatever the positions, so it only repeats
+//! the Euler count and cannot fail on its own.)
 
 use flippy::energy::Energy;
 use flippy::geometry::Membrane;
 use flippy::mc::{McParams, Updater};
 use flippy::mesh::{icosphere, icosphere_radius_for_bond, periodic_patch, planar_patch, Mesh};
-use std::f64::consts::PI;
+use std::collections::HashMap;
 
-/// Σ_i defect_i with defect_i = 2π − Σθ (closed ring) or π − Σθ (rim node),
-/// the angles computed here from positions and `mesh.triangles()`.
-fn total_angle_defect(mesh: &Mesh) -> f64 {
-    let mut angle_sum = vec![0.0; mesh.n_nodes()];
+/// Directed edges that are not in exactly one triangle, and interior edges
+/// (both ends off the rim) whose reverse is not in exactly one triangle: an
+/// orientation error or a dangling triangle left by a flip, counted from
+/// `mesh.triangles()` alone.
+fn orientation_errors(mesh: &Mesh) -> usize {
+    let mut count: HashMap<(u32, u32), usize> = HashMap::new();
     for t in mesh.triangles() {
         for k in 0..3 {
-            let i = t[k] as usize;
-            let a = mesh.delta(i, t[(k + 1) % 3] as usize);
-            let b = mesh.delta(i, t[(k + 2) % 3] as usize);
-            angle_sum[i] += a.cross(&b).norm().atan2(a.dot(&b));
+            *count.entry((t[k], t[(k + 1) % 3])).or_default() += 1;
         }
     }
-    (0..mesh.n_nodes())
-        .map(|i| {
-            let full = if mesh.ring_closed(i) { 2.0 * PI } else { PI };
-            full - angle_sum[i]
-        })
-        .sum()
+    let mut bad = count.values().filter(|&&c| c != 1).count();
+    for &(i, j) in count.keys() {
+        let rim = !mesh.ring_closed(i as usize) && !mesh.ring_closed(j as usize);
+        if !rim && count.get(&(j, i)) != Some(&1) {
+            bad += 1;
+        }
+    }
+    bad
 }
 
 /// Alternate move and flip sweeps at high kT with no energy (so everything
@@ -48,23 +55,19 @@ fn run(name: &str, mesh: Mesh, l_min: f64, l_max: f64, step: f64) {
         mc.flip_sweep(&mut m).unwrap();
         sweeps += 1;
         let mesh = m.mesh();
-        let gb = total_angle_defect(mesh);
-        assert!(
-            (gb - 2.0 * PI * chi as f64).abs() < 1e-10,
-            "{name}, sweep {sweeps}: Σ defects = {gb}, expected 2π·{chi}"
-        );
         assert_eq!(mesh.euler_characteristic(), chi, "{name}, sweep {sweeps}");
+        assert_eq!(
+            orientation_errors(mesh),
+            0,
+            "{name}, sweep {sweeps}: orientation"
+        );
+        mesh.validate()
+            .unwrap_or_else(|e| panic!("{name}, sweep {sweeps}: {e}"));
     }
-    m.mesh()
-        .validate()
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
     let f = &mc.stats().flips;
-    let gb = total_angle_defect(m.mesh());
     println!(
-        "{name}: {sweeps} sweeps, {} flip attempts, {} accepted; Σ defect − 2πχ = {:.2e}",
-        f.attempts,
-        f.accepted,
-        gb - 2.0 * PI * chi as f64
+        "{name}: {sweeps} sweeps, {} flip attempts, {} accepted",
+        f.attempts, f.accepted
     );
     assert!(
         f.accepted > 100,
@@ -74,7 +77,7 @@ fn run(name: &str, mesh: Mesh, l_min: f64, l_max: f64, step: f64) {
 }
 
 #[test]
-fn sphere_keeps_gauss_bonnet_through_flips() {
+fn sphere_keeps_its_topology_through_flips() {
     for n in [3, 7] {
         let r = icosphere_radius_for_bond(n, 1.0);
         run(
@@ -88,7 +91,7 @@ fn sphere_keeps_gauss_bonnet_through_flips() {
 }
 
 #[test]
-fn framed_patch_keeps_gauss_bonnet_through_flips() {
+fn framed_patch_keeps_its_topology_through_flips() {
     run(
         "planar_patch(12, 12)",
         planar_patch(12, 12, 1.0).unwrap(),
@@ -99,7 +102,7 @@ fn framed_patch_keeps_gauss_bonnet_through_flips() {
 }
 
 #[test]
-fn periodic_patch_keeps_gauss_bonnet_through_flips() {
+fn periodic_patch_keeps_its_topology_through_flips() {
     run(
         "periodic_patch(12, 12)",
         periodic_patch(12, 12, 1.0).unwrap(),
