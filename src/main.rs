@@ -40,14 +40,15 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out")]
         out: PathBuf,
-        /// Write a checkpoint every N sweeps (atomically, to --checkpoint).
-        #[arg(long, value_name = "N", default_value_t = 0)]
-        checkpoint_every: u64,
-        /// Checkpoint file name (under --out unless absolute); `{sweep}` in it is
-        /// replaced by the sweep number, to keep every checkpoint.
-        #[arg(long, default_value = "checkpoint.json")]
-        checkpoint: PathBuf,
-        /// Continue from a checkpoint written by an earlier run of the same script.
+        /// Write a checkpoint every N sweeps (atomically, to --checkpoint); default 0 (never).
+        #[arg(long, value_name = "N")]
+        checkpoint_every: Option<u64>,
+        /// Checkpoint file name (under --out unless absolute; default checkpoint.json);
+        /// `{sweep}` in it is replaced by the sweep number, to keep every checkpoint.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// Continue from a checkpoint written by an earlier run of the same script
+        /// (its --set, --seed and checkpoint options are reapplied).
         #[arg(long, value_name = "CKPT")]
         resume: Option<PathBuf>,
         /// No progress output.
@@ -188,15 +189,20 @@ fn main() -> ExitCode {
         } => {
             let opts = RunOptions {
                 out_dir: out,
-                seed,
-                checkpoint_every,
-                checkpoint_path: checkpoint,
                 resume,
                 quiet,
                 progress_bar: std::io::stderr().is_terminal(),
                 max_operations,
+                ..RunOptions::default()
             };
-            cli::run::run(cli::run::RunArgs { script, sets, opts })
+            cli::run::run(cli::run::RunArgs {
+                script,
+                sets,
+                seed,
+                checkpoint_every,
+                checkpoint,
+                opts,
+            })
         }
         Command::Repl { script, out } => cli::repl::repl(script, out),
         Command::Check { paths, out } => cli::check::check(&paths, &out),

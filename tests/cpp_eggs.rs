@@ -8,10 +8,7 @@ use flippy::io::egg::{egg_to_json, parse_egg};
 use flippy::mesh::Vec3;
 
 fn fixture(name: &str) -> String {
-    let p = format!(
-        "{}/tests/fixtures/cpp/{name}",
-        env!("CARGO_MANIFEST_DIR")
-    );
+    let p = format!("{}/tests/fixtures/cpp/{name}", env!("CARGO_MANIFEST_DIR"));
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{p}: {e}"))
 }
 

@@ -78,13 +78,19 @@ fn offences(rel: &Path, text: &str) -> Vec<String> {
             found.push(format!("{at}: names the directory beside the repository"));
         }
         if line.contains(&climbing_literal) {
-            found.push(format!("{at}: a path literal climbs above its base directory"));
+            found.push(format!(
+                "{at}: a path literal climbs above its base directory"
+            ));
         }
         // Each maximal run of path characters that starts with "../".
         let mut rest = line;
         while let Some(i) = rest.find("../") {
             let before = rest[..i].chars().last();
-            let start = if matches!(before, Some('.')) { i - 1 } else { i };
+            let start = if matches!(before, Some('.')) {
+                i - 1
+            } else {
+                i
+            };
             let tail = &rest[start..];
             let end = tail
                 .find(|c: char| !(c.is_alphanumeric() || "./_-".contains(c)))
@@ -114,7 +120,11 @@ fn no_tracked_file_refers_outside_the_repository() {
         };
         all.extend(offences(rel, &text));
     }
-    assert!(all.is_empty(), "references outside the repository:\n{}", all.join("\n"));
+    assert!(
+        all.is_empty(),
+        "references outside the repository:\n{}",
+        all.join("\n")
+    );
 }
 
 #[test]

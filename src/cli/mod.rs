@@ -7,4 +7,5 @@ pub mod check;
 pub mod render;
 pub mod repl;
 pub mod run;
+pub mod signals;
 pub mod stability;

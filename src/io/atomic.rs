@@ -13,6 +13,24 @@ use std::sync::atomic::{AtomicU64, Ordering};
 /// Distinguishes temporary files of different threads of one process.
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+thread_local! {
+    /// Set while a resumed run replays the part before its checkpoint
+    /// (src/script/replay.rs): that part's outputs were written by the run
+    /// that made the checkpoint, from a state the replay does not have.
+    static HELD: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Hold (skip) every write of this thread through this module while `held`
+/// is true: each then succeeds without touching the file system.
+pub fn hold_outputs(held: bool) {
+    HELD.with(|h| h.set(held));
+}
+
+/// Whether this thread's writes are held (see [`hold_outputs`]).
+pub fn outputs_held() -> bool {
+    HELD.with(|h| h.get())
+}
+
 /// Atomically replaces (or creates) `path` with `bytes`, creating parent
 /// directories as needed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
@@ -25,6 +43,9 @@ pub fn write_atomic_with<F>(path: &Path, fill: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
+    if outputs_held() {
+        return Ok(());
+    }
     let tmp = temp_path(path)?;
     let dir = tmp.parent().map(Path::to_path_buf).unwrap_or_default();
     if !dir.as_os_str().is_empty() {

@@ -1,12 +1,17 @@
-//! Membranes to and from egg files, and checkpoints: an egg plus the
-//! updater's complete state (RNG, sweep count, parameters, edge list), so a
-//! resumed run continues bit for bit. Files are written atomically.
+//! Membranes to and from egg files, and checkpoints. An updater checkpoint
+//! ([`Checkpoint`]) is an egg plus one updater's complete state (RNG, sweep
+//! count, parameters, edge list). A run checkpoint ([`RunCheckpoint`], what
+//! `flippy run --checkpoint-every` and an interrupt write) adds what it takes
+//! to continue the same *run*: the script's identity, its `--set` values,
+//! seed and checkpoint options, and every updater the script made, in
+//! creation order, with the parameters it was made with and the `kT` /
+//! `step` changes the script applied. Files are written atomically.
 
 use super::atomic::write_atomic;
 use super::egg::{egg_to_json, parse_egg, Egg, EggNode};
 use crate::energy::Energy;
 use crate::geometry::{Membrane, Totals};
-use crate::mc::UpdaterState;
+use crate::mc::{McParams, UpdaterState};
 use crate::mesh::{Boundary, Mesh, Vec3};
 use std::path::Path;
 
@@ -188,5 +193,242 @@ impl Checkpoint {
         let mut m = Membrane::with_c0(mesh.mesh().clone(), self.c0.clone());
         m.restore_totals(self.totals);
         Ok(m)
+    }
+}
+
+/// Format tag of run checkpoint files.
+pub const RUN_CHECKPOINT_FORMAT: &str = "flippy-run-checkpoint";
+/// Current run checkpoint version.
+pub const RUN_CHECKPOINT_VERSION: u32 = 1;
+
+/// The identity of a script: FNV-1a (64 bit) of its bytes, as
+/// `fnv1a64:<16 hex digits>`. It names the text, not its meaning: a changed
+/// comment is another script. Not a defence against forgery, only against
+/// resuming the wrong file by mistake (two different scripts collide with
+/// probability 2⁻⁶⁴).
+pub fn script_hash(source: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in source.as_bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("fnv1a64:{h:016x}")
+}
+
+/// What a run was asked to do: enough to run it again the same way.
+#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct RunIdentity {
+    /// The script as it was named on the command line (informational).
+    pub script: String,
+    /// [`script_hash`] of the script's text *before* `--set`.
+    pub script_hash: String,
+    /// `--set NAME=VALUE` pairs, in the order given.
+    pub sets: Vec<(String, String)>,
+    /// `--seed`, if given.
+    pub seed: Option<u64>,
+    /// `--checkpoint-every` (0 = none).
+    pub checkpoint_every: u64,
+    /// `--checkpoint` pattern (`{sweep}` is replaced by the sweep number).
+    pub checkpoint: String,
+}
+
+/// How an updater was made: the `metropolis(...)` call's parameters (after
+/// `--seed`), its native energy, the user energy's name, and the mesh it was
+/// given. A resumed run must make the same updaters.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct UpdaterOrigin {
+    /// Parameters at creation (later `kT` / `step` changes are in [`UpdaterRecord::changes`]).
+    pub params: McParams,
+    /// Native energy terms at creation.
+    pub energy: Energy,
+    /// Name of the script energy function, if any.
+    pub user_energy: Option<String>,
+    /// Nodes of the mesh at creation.
+    pub nodes: usize,
+    /// Surface kind of the mesh at creation.
+    pub boundary: Boundary,
+}
+
+impl UpdaterOrigin {
+    /// Every field that differs, as `field: checkpoint value ≠ this value`
+    /// lines (`self` is the checkpoint's).
+    pub fn differences(&self, now: &UpdaterOrigin) -> Vec<String> {
+        let a = serde_json::to_value(self).unwrap_or_default();
+        let b = serde_json::to_value(now).unwrap_or_default();
+        let mut out = Vec::new();
+        json_differences("", &a, &b, &mut out);
+        out
+    }
+}
+
+/// A `mc.kT = …` or `mc.step = …` assignment, at the sweep count it was made.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ParamChange {
+    /// Sweeps the updater had completed.
+    pub sweep: u64,
+    /// `"kT"` or `"step"`.
+    pub name: String,
+    /// The value assigned.
+    pub value: f64,
+}
+
+/// One updater of a run: how it was made, how far it got, what the script
+/// changed, and its complete state if it was still alive at the checkpoint.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct UpdaterRecord {
+    /// How it was made.
+    pub origin: UpdaterOrigin,
+    /// Sweeps completed at the checkpoint (for a discarded updater: when it was discarded).
+    pub sweeps: u64,
+    /// `kT` / `step` assignments so far, in order.
+    pub changes: Vec<ParamChange>,
+    /// Its state (membrane, RNG, statistics, trace), unless the script had
+    /// already dropped it.
+    pub state: Option<Checkpoint>,
+}
+
+/// A checkpoint of a whole run (see the module documentation).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct RunCheckpoint {
+    /// Always [`RUN_CHECKPOINT_FORMAT`].
+    pub format: String,
+    /// [`RUN_CHECKPOINT_VERSION`].
+    pub version: u32,
+    /// What the run was asked to do.
+    pub run: RunIdentity,
+    /// Index in `updaters` of the one whose sweep the checkpoint was taken
+    /// at: a resumed run is back at the checkpoint when this one reaches its
+    /// sweep count.
+    pub writer: usize,
+    /// Every updater the script made, in creation order.
+    pub updaters: Vec<UpdaterRecord>,
+}
+
+impl RunCheckpoint {
+    /// The sweep count of the updater the checkpoint was taken at.
+    pub fn sweep(&self) -> u64 {
+        self.updaters.get(self.writer).map_or(0, |u| u.sweeps)
+    }
+
+    /// Write atomically.
+    pub fn save(&self, path: &Path) -> Result<(), String> {
+        let text =
+            serde_json::to_string(self).map_err(|e| format!("cannot encode checkpoint: {e}"))?;
+        write_atomic(path, text.as_bytes())
+            .map_err(|e| format!("cannot write checkpoint {}: {e}", path.display()))
+    }
+
+    /// Read and check a run checkpoint file.
+    pub fn load(path: &Path) -> Result<RunCheckpoint, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("cannot read checkpoint {}: {e}", path.display()))?;
+        RunCheckpoint::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// Parse a run checkpoint; an updater checkpoint or an egg file is named
+    /// as such, with what to do with it instead.
+    pub fn parse(text: &str) -> Result<RunCheckpoint, String> {
+        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+            if e.is_eof() {
+                format!(
+                    "truncated checkpoint (line {}, column {}): {e}",
+                    e.line(),
+                    e.column()
+                )
+            } else {
+                format!("corrupt checkpoint: {e}")
+            }
+        })?;
+        match v.get("format").and_then(|f| f.as_str()) {
+            Some(RUN_CHECKPOINT_FORMAT) => {}
+            Some(CHECKPOINT_FORMAT) => {
+                return Err("this is an updater checkpoint (written by `checkpoint(mc, path)`), not a run checkpoint: \
+                     --resume needs one written by --checkpoint-every or an interrupt; load this one in the script with \
+                     `resume(mesh, energy, path)`"
+                    .into())
+            }
+            Some(f) => return Err(format!("not a flippy checkpoint (format `{f}`)")),
+            None if v.get("0").is_some_and(|n| n.get("nn_ids").is_some()) => {
+                return Err("this is an egg file (a membrane), not a checkpoint: load it in the script with \
+                     `load_egg(path)`"
+                    .into())
+            }
+            None => return Err("not a flippy checkpoint (it has no `format` field)".into()),
+        }
+        let version = v.get("version").and_then(|x| x.as_u64());
+        if version != Some(RUN_CHECKPOINT_VERSION as u64) {
+            return Err(format!(
+                "run checkpoint version {} is not supported (this flippy reads version {RUN_CHECKPOINT_VERSION})",
+                v.get("version").map_or("(none)".to_string(), |x| x.to_string())
+            ));
+        }
+        let c: RunCheckpoint =
+            serde_json::from_value(v).map_err(|e| format!("corrupt checkpoint: {e}"))?;
+        if c.writer >= c.updaters.len() {
+            return Err(format!(
+                "corrupt checkpoint: it was taken at updater {} of {}",
+                c.writer + 1,
+                c.updaters.len()
+            ));
+        }
+        for (k, u) in c.updaters.iter().enumerate() {
+            if let Some(st) = &u.state {
+                if st.updater.sweeps != u.sweeps {
+                    return Err(format!(
+                        "corrupt checkpoint: updater {} is at sweep {} but its state at sweep {}",
+                        k + 1,
+                        u.sweeps,
+                        st.updater.sweeps
+                    ));
+                }
+            }
+        }
+        if c.updaters[c.writer].state.is_none() {
+            return Err("corrupt checkpoint: the updater it was taken at has no state".into());
+        }
+        Ok(c)
+    }
+}
+
+/// Leaf-by-leaf differences of two JSON values, as `path: a ≠ b` lines.
+pub fn json_differences(
+    path: &str,
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    out: &mut Vec<String>,
+) {
+    use serde_json::Value;
+    let join = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            let null = Value::Null;
+            for k in keys {
+                json_differences(
+                    &join(k),
+                    x.get(k).unwrap_or(&null),
+                    y.get(k).unwrap_or(&null),
+                    out,
+                );
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                json_differences(&join(&i.to_string()), p, q, out);
+            }
+        }
+        _ if a != b => out.push(format!(
+            "{}: {a} in the checkpoint, {b} now",
+            if path.is_empty() { "(value)" } else { path }
+        )),
+        _ => {}
     }
 }

@@ -3,14 +3,15 @@
 
 use super::convert::{err, lift, to_array, vec3, Params, SResult};
 use super::handles::{EnergySpec, McHandle, McState, MeshHandle, TraceRow, UserSpec};
+use super::replay::Advance;
 use super::user::InterpretedEnergy;
-use super::{lower, take_interrupt, Ctx};
+use super::{lower, take_stop, Ctx, Stopped};
 use crate::geometry::Membrane;
-use crate::io::checkpoint::Checkpoint;
+use crate::io::checkpoint::{Checkpoint, UpdaterOrigin};
 use crate::mc::{BondRule, FlipMode, KindStats, McParams, MoveShape, Outcome, Updater, UserRef};
 use crate::mesh::{Mesh, Vec3};
 use crate::spatial::{self, CellList};
-use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext, INT};
+use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext, Position, INT};
 use std::cell::RefCell;
 use std::path::Path;
 use std::rc::Rc;
@@ -185,10 +186,111 @@ fn new_state(
     })
 }
 
-fn register_state(ctx: &Ctx, st: McState) -> McHandle {
+/// Register a new updater with the run (its record in checkpoints); in a
+/// resumed run, check it against the checkpoint's and install the
+/// checkpointed state if it is already due.
+fn register_state(ctx: &Ctx, st: McState) -> SResult<McHandle> {
+    let origin = {
+        let m = st.mesh.borrow();
+        UpdaterOrigin {
+            params: st.updater.params().clone(),
+            energy: st.updater.energy.clone(),
+            user_energy: st.user.as_ref().map(|u| u.fnptr.fn_name().to_string()),
+            nodes: m.n_nodes(),
+            boundary: m.mesh().boundary(),
+        }
+    };
+    let sweeps = st.updater.sweeps();
     let h = McHandle(Rc::new(RefCell::new(st)));
     ctx.updaters.borrow_mut().push(Rc::downgrade(&h.0));
-    h
+    let due = lift(ctx.run.borrow_mut().created(&h, origin, sweeps))?;
+    if let Some(ck) = due {
+        install(ctx, &h, &ck)?;
+    }
+    Ok(h)
+}
+
+/// Put a checkpointed updater state in place of a replayed updater's: the
+/// membrane, RNG, statistics, trace and native energy (moved particles,
+/// shifted traps) all come from the checkpoint; `kT` and `step` are the
+/// replay's, which made the same assignments the checkpointed run did up to
+/// this point (and a schedule may have made more since its checkpoint).
+fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> {
+    let mut st = mc.write()?;
+    let membrane = lift(ck.membrane().map_err(|e| format!("--resume: {e}")))?;
+    let mut state = ck.updater.clone();
+    state.params.kt = st.updater.params().kt;
+    state.params.step = st.updater.params().step;
+    let user = st.updater.user.take();
+    {
+        let mut m = st
+            .mesh
+            .try_borrow_mut()
+            .or_else(|_| err("--resume: the mesh is in use"))?;
+        *m = membrane;
+    }
+    let m = st.mesh.clone();
+    let m = m.borrow();
+    let mut updater = lift(
+        Updater::new(&m, ck.energy.clone(), state.params.clone())
+            .map_err(|e| format!("--resume: {e}")),
+    )?;
+    updater.user = user;
+    lift(
+        updater
+            .restore(&m, state)
+            .map_err(|e| format!("--resume: {e}")),
+    )?;
+    st.updater = updater;
+    st.trace = serde_json::from_value(ck.extra.get("trace").cloned().unwrap_or_default())
+        .unwrap_or_default();
+    st.last_counts =
+        serde_json::from_value(ck.extra.get("last_counts").cloned().unwrap_or_default())
+            .unwrap_or_default();
+    if !ctx.opts.quiet && !ctx.run.borrow().replaying() {
+        if let Some(p) = &ctx.opts.resume {
+            eprintln!(
+                "resumed from {} at sweep {}",
+                p.display(),
+                st.updater.sweeps()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// How many of `n` sweeps `mc` runs for real (in a resumed run, the ones
+/// before the checkpoint are fast-forwarded), installing the checkpointed
+/// state when the call reaches it.
+fn advance(ctx: &Ctx, mc: &McHandle, n: u64) -> SResult<u64> {
+    let step = lift(ctx.run.borrow_mut().advance(mc, n))?;
+    match step {
+        Advance::Run(k) => Ok(k),
+        Advance::InstallThenRun(ck, k) => {
+            install(ctx, mc, &ck)?;
+            Ok(k)
+        }
+    }
+}
+
+/// Whether single-node calls on `mc` are skipped (fast-forwarding).
+fn skipped(ctx: &Ctx, mc: &McHandle) -> bool {
+    ctx.run.borrow().skips(mc)
+}
+
+/// The sweep count a script sees (virtual while fast-forwarding).
+fn sweeps_of(ctx: &Ctx, mc: &McHandle) -> SResult<u64> {
+    match ctx.run.borrow().virtual_sweeps(mc) {
+        Some(n) => Ok(n),
+        None => Ok(mc.read()?.updater.sweeps()),
+    }
+}
+
+/// Log `mc.kT = …` / `mc.step = …` (a resumed run checks it against the
+/// checkpointed run's assignments).
+fn log_change(ctx: &Ctx, mc: &McHandle, name: &str, value: f64) -> SResult<()> {
+    let sweep = mc.read()?.updater.sweeps();
+    lift(ctx.run.borrow_mut().changed(mc, name, value, sweep))
 }
 
 /// Replace `mesh`'s membrane with the checkpoint's and restore the updater.
@@ -250,18 +352,29 @@ fn resume_into(
     st.last_counts =
         serde_json::from_value(ck.extra.get("last_counts").cloned().unwrap_or_default())
             .unwrap_or_default();
-    if !ctx.opts.quiet {
+    if !ctx.opts.quiet && !ctx.run.borrow().replaying() {
         eprintln!(
             "resumed from {} at sweep {}",
             path.display(),
             st.updater.sweeps()
         );
     }
-    Ok(register_state(ctx, st))
+    register_state(ctx, st)
 }
 
-/// Write a checkpoint of an updater (used by scripts and by the CLI on interrupt).
+/// Write a checkpoint of an updater (`checkpoint(mc, path)` in a script).
 pub fn write_checkpoint(st: &McState, path: &Path) -> Result<(), String> {
+    capture_state(st)?.save(path)
+}
+
+/// Write a checkpoint of the whole run, taken at updater `mc` (periodic
+/// checkpoints, and the CLI's on a stop).
+pub fn write_run_checkpoint(ctx: &Ctx, mc: &McHandle, path: &Path) -> Result<(), String> {
+    ctx.run.borrow().checkpoint(mc, capture_state)?.save(path)
+}
+
+/// The complete state of one updater and its membrane.
+pub fn capture_state(st: &McState) -> Result<Checkpoint, String> {
     let mut m = st
         .mesh
         .try_borrow_mut()
@@ -273,7 +386,12 @@ pub fn write_checkpoint(st: &McState, path: &Path) -> Result<(), String> {
         "last_counts": st.last_counts,
         "user_energy": st.user.as_ref().map(|u| u.fnptr.fn_name().to_string()),
     });
-    Checkpoint::capture(&m, &st.updater.energy, st.updater.state(), extra).save(path)
+    Ok(Checkpoint::capture(
+        &m,
+        &st.updater.energy,
+        st.updater.state(),
+        extra,
+    ))
 }
 
 /// Run `f` on the updater and its membrane with the user energy lent out:
@@ -359,15 +477,27 @@ fn one_sweep(ctx_rhai: &NativeCallContext, ctx: &Ctx, mc: &McHandle) -> SResult<
     after_sweep(ctx, mc)
 }
 
+/// `n` sweeps (the ones a resumed run has already done fast-forwarded).
+fn sweeps(ctx_rhai: &NativeCallContext, ctx: &Ctx, mc: &McHandle, n: u64) -> SResult<()> {
+    for _ in 0..advance(ctx, mc, n)? {
+        one_sweep(ctx_rhai, ctx, mc)?;
+    }
+    Ok(())
+}
+
 /// Periodic checkpoints and interrupts, between sweeps.
 fn after_sweep(ctx: &Ctx, mc: &McHandle) -> SResult<()> {
-    let st = mc.read()?;
-    let n = st.updater.sweeps();
+    let n = mc.read()?.updater.sweeps();
+    ctx.run.borrow_mut().swept(mc, n);
     if ctx.opts.checkpoint_every > 0 && n.is_multiple_of(ctx.opts.checkpoint_every) {
-        lift(write_checkpoint(&st, &ctx.checkpoint_path(n)))?;
+        lift(write_run_checkpoint(ctx, mc, &ctx.checkpoint_path(n)))?;
     }
-    if take_interrupt() {
-        return err(format!("interrupted (Ctrl-C) after sweep {n}"));
+    if let Some(signal) = take_stop() {
+        return Err(Stopped {
+            signal,
+            after_sweep: Some(n),
+        }
+        .into_error(Position::NONE));
     }
     Ok(())
 }
@@ -388,15 +518,12 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
               energy: EnergySpec,
               params: Map|
               -> SResult<McHandle> {
-            let params = parse_params(&c, params)?;
-            if let Some(path) = c.opts.resume.clone() {
-                if !*c.resumed.borrow() {
-                    *c.resumed.borrow_mut() = true;
-                    return resume_into(&rctx, &c, &mesh, &energy, &path);
-                }
+            if let Some(e) = c.resume_error.borrow().clone() {
+                return err(e);
             }
+            let params = parse_params(&c, params)?;
             let st = new_state(&rctx, &c, &mesh, &energy, params)?;
-            Ok(register_state(&c, st))
+            register_state(&c, st)
         },
     );
     let c = ctx.clone();
@@ -420,9 +547,13 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         },
     );
 
+    let c = ctx.clone();
     engine.register_fn(
         "move_sweep",
-        |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<()> {
+        move |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<()> {
+            if skipped(&c, mc) {
+                return Ok(());
+            }
             with_mc(&ctx, mc, |upd, m, u| upd.move_sweep_with(m, u))
         },
     );
@@ -430,6 +561,9 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_fn(
         "flip_sweep",
         move |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<()> {
+            if advance(&c, mc, 1)? == 0 {
+                return Ok(());
+            }
             with_mc(&ctx, mc, |upd, m, u| {
                 upd.flip_sweep_with(m, u)?;
                 // A move sweep followed by a flip sweep counts as one sweep.
@@ -442,39 +576,48 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     let c = ctx.clone();
     engine.register_fn(
         "sweep",
-        move |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<()> { one_sweep(&ctx, &c, mc) },
+        move |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<()> { sweeps(&ctx, &c, mc, 1) },
     );
     let c = ctx.clone();
     engine.register_fn(
         "sweep",
         move |ctx: NativeCallContext, mc: &mut McHandle, n: INT| -> SResult<()> {
-            for _ in 0..n.max(0) {
-                one_sweep(&ctx, &c, mc)?;
-            }
-            Ok(())
+            sweeps(&ctx, &c, mc, n.max(0) as u64)
         },
     );
+    let c = ctx.clone();
     engine.register_fn(
         "move_node",
-        |ctx: NativeCallContext, mc: &mut McHandle, i: INT| -> SResult<bool> {
+        move |ctx: NativeCallContext, mc: &mut McHandle, i: INT| -> SResult<bool> {
+            if skipped(&c, mc) {
+                return Ok(false);
+            }
             if i < 0 {
                 return err(format!("node {i} does not exist"));
             }
             with_mc(&ctx, mc, |upd, m, u| upd.move_node_with(m, i as usize, u)).map(outcome_bool)
         },
     );
+    let c = ctx.clone();
     engine.register_fn(
         "flip_node",
-        |ctx: NativeCallContext, mc: &mut McHandle, i: INT| -> SResult<bool> {
+        move |ctx: NativeCallContext, mc: &mut McHandle, i: INT| -> SResult<bool> {
+            if skipped(&c, mc) {
+                return Ok(false);
+            }
             if i < 0 {
                 return err(format!("node {i} does not exist"));
             }
             with_mc(&ctx, mc, |upd, m, u| upd.flip_node_with(m, i as usize, u)).map(outcome_bool)
         },
     );
+    let c = ctx.clone();
     engine.register_fn(
         "box_move",
-        |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<bool> {
+        move |ctx: NativeCallContext, mc: &mut McHandle| -> SResult<bool> {
+            if skipped(&c, mc) {
+                return Ok(false);
+            }
             with_mc(&ctx, mc, |upd, m, u| upd.box_move_with(m, u)).map(outcome_bool)
         },
     );
@@ -488,9 +631,13 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_get("box_acceptance", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.stats().boxes.acceptance())
     });
+    let c = ctx.clone();
     engine.register_fn(
         "flip_edge",
-        |ctx: NativeCallContext, mc: &mut McHandle, i: INT, j: INT| -> SResult<bool> {
+        move |ctx: NativeCallContext, mc: &mut McHandle, i: INT, j: INT| -> SResult<bool> {
+            if skipped(&c, mc) {
+                return Ok(false);
+            }
             if i < 0 || j < 0 {
                 return err("node ids must be ≥ 0");
             }
@@ -527,8 +674,9 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_get("energy", |ctx: NativeCallContext, mc: &mut McHandle| {
         total_energy(&ctx, mc)
     });
-    engine.register_get("sweeps", |mc: &mut McHandle| -> SResult<_> {
-        Ok(mc.read()?.updater.sweeps() as INT)
+    let c = ctx.clone();
+    engine.register_get("sweeps", move |mc: &mut McHandle| -> SResult<_> {
+        Ok(sweeps_of(&c, mc)? as INT)
     });
     engine.register_get("mesh", |mc: &mut McHandle| -> SResult<_> {
         Ok(MeshHandle(mc.read()?.mesh.clone()))
@@ -551,22 +699,30 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_get("kT", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.params().kt)
     });
-    engine.register_set("kT", |mc: &mut McHandle, v: f64| -> SResult<()> {
-        lift(mc.write()?.updater.set_kt(v))
+    let c = ctx.clone();
+    engine.register_set("kT", move |mc: &mut McHandle, v: f64| -> SResult<()> {
+        lift(mc.write()?.updater.set_kt(v))?;
+        log_change(&c, mc, "kT", v)
     });
-    engine.register_set("kT", |mc: &mut McHandle, v: INT| -> SResult<()> {
-        lift(mc.write()?.updater.set_kt(v as f64))
+    let c = ctx.clone();
+    engine.register_set("kT", move |mc: &mut McHandle, v: INT| -> SResult<()> {
+        lift(mc.write()?.updater.set_kt(v as f64))?;
+        log_change(&c, mc, "kT", v as f64)
     });
     engine.register_get("step", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.params().step)
     });
-    engine.register_set("step", |mc: &mut McHandle, v: f64| -> SResult<()> {
-        lift(mc.write()?.updater.set_step(v))
+    let c = ctx.clone();
+    engine.register_set("step", move |mc: &mut McHandle, v: f64| -> SResult<()> {
+        lift(mc.write()?.updater.set_step(v))?;
+        log_change(&c, mc, "step", v)
     });
     // `mc.step = 1` must work like `mc.kT = 1`: without this an integer
     // literal finds no setter and the error talks about Rhai types.
-    engine.register_set("step", |mc: &mut McHandle, v: INT| -> SResult<()> {
-        lift(mc.write()?.updater.set_step(v as f64))
+    let c = ctx.clone();
+    engine.register_set("step", move |mc: &mut McHandle, v: INT| -> SResult<()> {
+        lift(mc.write()?.updater.set_step(v as f64))?;
+        log_change(&c, mc, "step", v as f64)
     });
     engine.register_get("move_acceptance", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.stats().moves.acceptance())
@@ -663,6 +819,15 @@ fn run_loop(
     }
     let total = total as u64;
     let every = every as u64;
+    // A resumed run fast-forwards to its checkpoint (the rows and callbacks
+    // up to there were done by the run that wrote it).
+    let done = sweeps_of(ctx, mc)?;
+    if done < total && advance(ctx, mc, total - done)? == 0 {
+        return Ok(());
+    }
+    if done >= total {
+        return Ok(());
+    }
     let start = mc.read()?.updater.sweeps();
     if start == 0 && every > 0 && mc.read()?.trace.is_empty() {
         record_row(ctx_rhai, mc)?;

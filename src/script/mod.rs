@@ -7,7 +7,7 @@ pub mod api_docs;
 mod api_spectrum;
 pub mod api_mc_export {
     //! Checkpoint writing shared with the CLI.
-    pub use super::api_mc::write_checkpoint;
+    pub use super::api_mc::{capture_state, write_checkpoint, write_run_checkpoint};
 }
 mod api_energy;
 mod api_io;
@@ -20,21 +20,129 @@ pub mod handles;
 pub mod lower;
 pub mod overrides;
 mod progress;
+pub mod replay;
 pub mod user;
 
-use rhai::{Engine, EvalAltResult, Position, Scope, AST};
+use rhai::{Dynamic, Engine, EvalAltResult, Position, Scope, AST};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};
 use std::rc::{Rc, Weak};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Set by the Ctrl-C / SIGTERM handler; checked between sweeps and by the
 /// engine's progress hook, so a long loop stops with the state intact.
 pub static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
+/// Which signal raised [`INTERRUPTED`] (a [`StopSignal`] code; 0 = SIGINT,
+/// also for code that sets the flag directly).
+static STOP_SIGNAL: AtomicU8 = AtomicU8::new(0);
+
 /// Whether an interrupt is pending (and clear it).
 pub fn take_interrupt() -> bool {
-    INTERRUPTED.swap(false, Ordering::SeqCst)
+    take_stop().is_some()
+}
+
+/// The pending stop request, if any (and clear it).
+pub fn take_stop() -> Option<StopSignal> {
+    if INTERRUPTED.swap(false, Ordering::SeqCst) {
+        Some(StopSignal::from_code(STOP_SIGNAL.swap(0, Ordering::SeqCst)))
+    } else {
+        None
+    }
+}
+
+/// Ask the running script to stop at its next sweep boundary (what the
+/// signal handler does; safe to call from any thread).
+pub fn request_stop(signal: StopSignal) {
+    STOP_SIGNAL.store(signal as u8, Ordering::SeqCst);
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// The signal that asked a run to stop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum StopSignal {
+    /// SIGINT (Ctrl-C): exit code 130.
+    Interrupt = 0,
+    /// SIGTERM (e.g. a batch system's time limit): exit code 143.
+    Terminate = 1,
+}
+
+impl StopSignal {
+    fn from_code(c: u8) -> StopSignal {
+        if c == StopSignal::Terminate as u8 {
+            StopSignal::Terminate
+        } else {
+            StopSignal::Interrupt
+        }
+    }
+
+    /// The shell's exit code for a process stopped by this signal (128 + signal number).
+    pub fn exit_code(self) -> i32 {
+        match self {
+            StopSignal::Interrupt => 130,
+            StopSignal::Terminate => 143,
+        }
+    }
+
+    /// What the run reports: "interrupted (Ctrl-C)" or "terminated (SIGTERM)".
+    pub fn describe(self) -> &'static str {
+        match self {
+            StopSignal::Interrupt => "interrupted (Ctrl-C)",
+            StopSignal::Terminate => "terminated (SIGTERM)",
+        }
+    }
+}
+
+/// The value an interrupted script stops with: carried as the token of
+/// Rhai's `ErrorTerminated`, which a script cannot raise itself (`throw`
+/// gives `ErrorRuntime`), so no script error is ever mistaken for a stop.
+#[derive(Debug, Clone)]
+pub struct Stopped {
+    /// The signal.
+    pub signal: StopSignal,
+    /// The sweep the updater had completed, when the stop came between sweeps.
+    pub after_sweep: Option<u64>,
+}
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.signal.describe())?;
+        if let Some(n) = self.after_sweep {
+            write!(f, " after sweep {n}")?;
+        }
+        Ok(())
+    }
+}
+
+impl Stopped {
+    /// The Rhai error that carries this stop.
+    pub fn into_error(self, pos: Position) -> Box<EvalAltResult> {
+        EvalAltResult::ErrorTerminated(Dynamic::from(self), pos).into()
+    }
+}
+
+/// The stop carried by a (possibly nested) script error, if it is one.
+pub fn stopped_of(e: &EvalAltResult) -> Option<Stopped> {
+    match e {
+        EvalAltResult::ErrorTerminated(token, _) => token.clone().try_cast::<Stopped>(),
+        EvalAltResult::ErrorInFunctionCall(_, _, inner, _) => stopped_of(inner),
+        _ => None,
+    }
+}
+
+/// Why a script run failed: stopped by a signal, or an error.
+#[derive(Debug, Clone)]
+pub struct ScriptFailure {
+    /// The report (file, line, column, source line).
+    pub message: String,
+    /// Set when the script was stopped by a signal rather than failing.
+    pub stopped: Option<Stopped>,
+}
+
+impl std::fmt::Display for ScriptFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
 }
 
 thread_local! {
@@ -68,7 +176,7 @@ pub struct RunOptions {
     pub checkpoint_every: u64,
     /// Where periodic / final checkpoints go (relative to `out_dir`).
     pub checkpoint_path: PathBuf,
-    /// Resume the first updater from this checkpoint.
+    /// Resume the run from this run checkpoint (see [`replay`]).
     pub resume: Option<PathBuf>,
     /// Suppress progress output.
     pub quiet: bool,
@@ -99,10 +207,12 @@ pub struct Ctx {
     pub opts: RunOptions,
     /// Updaters created so far (for final checkpoints on interrupt).
     pub updaters: RefCell<Vec<Weak<RefCell<handles::McState>>>>,
-    /// Whether the resume checkpoint was already used.
-    pub resumed: RefCell<bool>,
     /// Notices already printed (each once).
     pub notices: RefCell<Vec<String>>,
+    /// Every updater of the run, and the plan of a resumed run.
+    pub run: RefCell<replay::RunLog>,
+    /// Why `opts.resume` could not be read (reported by the first `metropolis`).
+    pub resume_error: RefCell<Option<String>>,
 }
 
 impl Ctx {
@@ -161,9 +271,16 @@ impl ScriptHost {
         let ctx = Rc::new(Ctx {
             opts,
             updaters: RefCell::new(Vec::new()),
-            resumed: RefCell::new(false),
             notices: RefCell::new(Vec::new()),
+            run: RefCell::new(replay::RunLog::default()),
+            resume_error: RefCell::new(None),
         });
+        if let Some(path) = &ctx.opts.resume {
+            match crate::io::checkpoint::RunCheckpoint::load(path) {
+                Ok(plan) => ctx.run.borrow_mut().start_replay(plan),
+                Err(e) => *ctx.resume_error.borrow_mut() = Some(e),
+            }
+        }
         let mut engine = Engine::new();
         engine.set_max_expr_depths(256, 256);
         engine.set_fail_on_invalid_map_property(true);
@@ -171,10 +288,22 @@ impl ScriptHost {
             engine.set_max_operations(ctx.opts.max_operations);
         }
         engine.on_progress(|_| {
-            if !IN_UPDATER.with(|c| c.get()) && take_interrupt() {
-                Some("interrupted (Ctrl-C)".into())
-            } else {
-                None
+            if IN_UPDATER.with(|c| c.get()) {
+                return None;
+            }
+            take_stop().map(|signal| {
+                Dynamic::from(Stopped {
+                    signal,
+                    after_sweep: None,
+                })
+            })
+        });
+        // A resumed run's prints before its checkpoint were printed by the
+        // run that made it (and would show the replay's unadvanced state).
+        let c = ctx.clone();
+        engine.on_print(move |s| {
+            if !c.run.borrow().replaying() {
+                println!("{s}");
             }
         });
         api_mesh::register(&mut engine, &ctx);
@@ -209,10 +338,29 @@ impl ScriptHost {
 
     /// Run a script file's source to completion.
     pub fn run_source(&self, name: &str, source: &str, scope: &mut Scope) -> Result<(), String> {
-        let ast = self.compile(name, source)?;
+        self.run_script(name, source, scope).map_err(|f| f.message)
+    }
+
+    /// Run a script file's source to completion, telling a stop by a signal
+    /// (see [`Stopped`]) from an error.
+    pub fn run_script(
+        &self,
+        name: &str,
+        source: &str,
+        scope: &mut Scope,
+    ) -> Result<(), ScriptFailure> {
+        let ast = self
+            .compile(name, source)
+            .map_err(|message| ScriptFailure {
+                message,
+                stopped: None,
+            })?;
         self.engine
             .run_ast_with_scope(scope, &ast)
-            .map_err(|e| describe_eval_error(name, source, &e))
+            .map_err(|e| ScriptFailure {
+                message: describe_eval_error(name, source, &e),
+                stopped: stopped_of(&e),
+            })
     }
 }
 
@@ -244,12 +392,15 @@ pub fn describe_eval_error(name: &str, source: &str, e: &EvalAltResult) -> Strin
 /// Rhai itself only reports as "Script terminated".
 pub fn termination_reason(e: &EvalAltResult) -> Option<String> {
     match e {
-        EvalAltResult::ErrorTerminated(token, _) => Some(
-            token
-                .clone()
-                .into_string()
-                .unwrap_or_else(|_| "script terminated".to_string()),
-        ),
+        EvalAltResult::ErrorTerminated(token, _) => {
+            Some(match token.clone().try_cast::<Stopped>() {
+                Some(stop) => stop.to_string(),
+                None => token
+                    .clone()
+                    .into_string()
+                    .unwrap_or_else(|_| "script terminated".to_string()),
+            })
+        }
         EvalAltResult::ErrorInFunctionCall(_, _, inner, _) => termination_reason(inner),
         _ => None,
     }
