@@ -18,7 +18,10 @@
 
 use flippy::energy::Energy;
 use flippy::geometry::Membrane;
-use flippy::io::checkpoint::{membrane_to_egg, Checkpoint};
+use flippy::io::checkpoint::{
+    membrane_to_egg, script_hash, Checkpoint, RunCheckpoint, RunIdentity, UpdaterOrigin,
+    UpdaterRecord, RUN_CHECKPOINT_FORMAT, RUN_CHECKPOINT_VERSION,
+};
 use flippy::io::egg::egg_to_json;
 use flippy::mc::McParams;
 use flippy::mesh::{icosphere, icosphere_radius_for_bond};
@@ -177,10 +180,38 @@ fn checkpoint() -> Value {
         seed: 3,
         ..McParams::default()
     };
-    serde_json::to_value(checkpoint_after(&mut m, &energy, params, 4)).unwrap()
+    let state = checkpoint_after(&mut m, &energy, params, 4);
+    // `--resume` takes a run checkpoint: this state as the only updater of a
+    // run of RESUME_SCRIPT with no options.
+    let run = RunCheckpoint {
+        format: RUN_CHECKPOINT_FORMAT.into(),
+        version: RUN_CHECKPOINT_VERSION,
+        run: RunIdentity {
+            script: "case.rhai".into(),
+            script_hash: script_hash(RESUME_SCRIPT),
+            checkpoint: "checkpoint.json".into(),
+            ..RunIdentity::default()
+        },
+        writer: 0,
+        updaters: vec![UpdaterRecord {
+            origin: UpdaterOrigin::of_checkpoint(&state),
+            sweeps: 4,
+            changes: Vec::new(),
+            state: Some(state),
+        }],
+    };
+    serde_json::to_value(run).unwrap()
 }
 
+/// The checkpoint with `f` applied to its updater's state.
 fn ck_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
+    let mut c = checkpoint();
+    f(&mut c["updaters"][0]["state"]);
+    serde_json::to_vec(&c).unwrap()
+}
+
+/// The checkpoint with `f` applied to the run checkpoint itself.
+fn run_ck_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
     let mut c = checkpoint();
     f(&mut c);
     serde_json::to_vec(&c).unwrap()
@@ -468,8 +499,8 @@ fn catalogue() -> Vec<Case> {
             t[..t.len() / 3].to_vec()
         }, &["ck.json", "truncated checkpoint"]),
         Case::resume("ck_not_json", b"checkpoint".to_vec(), &["ck.json", "corrupt checkpoint"]),
-        Case::resume("ck_wrong_format", ck_with(|c| c["format"] = json!("flippy-egg")), &["ck.json", "not a flippy checkpoint (format `flippy-egg`)"]),
-        Case::resume("ck_wrong_version", ck_with(|c| c["version"] = json!(99)), &["ck.json", "checkpoint version 99 is not supported"]),
+        Case::resume("ck_wrong_format", run_ck_with(|c| c["format"] = json!("flippy-egg")), &["ck.json", "not a flippy checkpoint (format `flippy-egg`)"]),
+        Case::resume("ck_wrong_version", run_ck_with(|c| c["version"] = json!(99)), &["ck.json", "checkpoint version 99 is not supported"]),
         Case::resume("ck_missing_updater", ck_with(|c| {
             c.as_object_mut().unwrap().remove("updater");
         }), &["ck.json", "missing field `updater`"]),

@@ -8,7 +8,7 @@
 
 mod common;
 
-use flippy::io::checkpoint::Checkpoint;
+use flippy::io::checkpoint::RunCheckpoint;
 use flippy::script::overrides::{apply_overrides, declared_consts};
 use flippy::script::{format_error, take_interrupt, RunOptions, ScriptHost, INTERRUPTED};
 use rhai::{Position, Scope};
@@ -23,7 +23,7 @@ const OVERRIDES: &[(&str, &str, Result<&str, &str>)] = &[
     (
         "const N = 3;",
         "4.5",
-        Err("the constant is an integer; expected an integer, got `4.5`"),
+        Err("N is an integer constant (`const N = 3;` (line 2)): expected an integer, got `4.5`"),
     ),
     (
         "const N = 3;",
@@ -169,9 +169,10 @@ fn run_options_act_on_the_script() {
     });
     run(&h, CHAIN).unwrap();
     for n in [2u64, 4, 6] {
-        let ck = Checkpoint::load(&full.join(format!("ck_{n}.json"))).unwrap();
-        assert_eq!(ck.updater.sweeps, n, "ck_{n}.json");
-        assert_eq!(ck.updater.params.seed, 3);
+        let ck = RunCheckpoint::load(&full.join(format!("ck_{n}.json"))).unwrap();
+        assert_eq!(ck.sweep(), n, "ck_{n}.json");
+        let state = ck.updaters[ck.writer].state.as_ref().unwrap();
+        assert_eq!(state.updater.params.seed, 3);
     }
     assert!(!full.join("ck_1.json").exists() && !full.join("ck_3.json").exists());
 

@@ -250,6 +250,23 @@ pub struct UpdaterOrigin {
 }
 
 impl UpdaterOrigin {
+    /// The origin of an updater made with the parameters and energy of an
+    /// updater checkpoint, on its membrane (for building a run checkpoint
+    /// around one, e.g. the first state of a new run).
+    pub fn of_checkpoint(ck: &Checkpoint) -> UpdaterOrigin {
+        UpdaterOrigin {
+            params: ck.updater.params.clone(),
+            energy: ck.energy.clone(),
+            user_energy: ck
+                .extra
+                .get("user_energy")
+                .and_then(|v| v.as_str())
+                .map(str::to_string),
+            nodes: ck.c0.len(),
+            boundary: ck.boundary,
+        }
+    }
+
     /// Every field that differs, as `field: checkpoint value ≠ this value`
     /// lines (`self` is the checkpoint's).
     pub fn differences(&self, now: &UpdaterOrigin) -> Vec<String> {

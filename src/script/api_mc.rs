@@ -216,8 +216,29 @@ fn register_state(ctx: &Ctx, st: McState) -> SResult<McHandle> {
 /// replay's, which made the same assignments the checkpointed run did up to
 /// this point (and a schedule may have made more since its checkpoint).
 fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> {
+    let file = ctx
+        .opts
+        .resume
+        .as_ref()
+        .map_or("--resume".to_string(), |p| p.display().to_string());
+    let in_file = |e: String| format!("{file}: {e}");
     let mut st = mc.write()?;
-    let membrane = lift(ck.membrane().map_err(|e| format!("--resume: {e}")))?;
+    // Mobile particles have moved since the script placed them: their
+    // centres are state and come from the checkpoint; nothing else may differ.
+    if !ck.energy.same_up_to_particle_centers(&st.updater.energy) {
+        let mut diffs = Vec::new();
+        crate::io::checkpoint::json_differences(
+            "energy",
+            &serde_json::to_value(&ck.energy).unwrap_or_default(),
+            &serde_json::to_value(&st.updater.energy).unwrap_or_default(),
+            &mut diffs,
+        );
+        return err(in_file(format!(
+            "the checkpoint was written with a different energy than this script builds: {}",
+            diffs.join("; ")
+        )));
+    }
+    let membrane = lift(ck.membrane().map_err(in_file))?;
     let mut state = ck.updater.clone();
     state.params.kt = st.updater.params().kt;
     state.params.step = st.updater.params().step;
@@ -231,16 +252,10 @@ fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> {
     }
     let m = st.mesh.clone();
     let m = m.borrow();
-    let mut updater = lift(
-        Updater::new(&m, ck.energy.clone(), state.params.clone())
-            .map_err(|e| format!("--resume: {e}")),
-    )?;
+    let mut updater =
+        lift(Updater::new(&m, ck.energy.clone(), state.params.clone()).map_err(in_file))?;
     updater.user = user;
-    lift(
-        updater
-            .restore(&m, state)
-            .map_err(|e| format!("--resume: {e}")),
-    )?;
+    lift(updater.restore(&m, state).map_err(in_file))?;
     st.updater = updater;
     st.trace = serde_json::from_value(ck.extra.get("trace").cloned().unwrap_or_default())
         .unwrap_or_default();

@@ -85,7 +85,15 @@ fn tokens(source: &str) -> Result<Vec<Tok>, String> {
     let mut interp: Vec<usize> = Vec::new();
     let mut depth = 0usize;
     let mut open_interp = false;
+    let mut last = None;
     while let Some((token, pos)) = it.next() {
+        // Every token starts after the one before. At the end of a text that
+        // ends inside a block comment, the tokenizer (with comments on)
+        // returns the same empty comment again and again: stop there.
+        if last == Some(pos) {
+            return Err("the script ends inside a comment".into());
+        }
+        last = Some(pos);
         match &token {
             Token::EOF => break,
             Token::LexError(e) => {
@@ -207,6 +215,16 @@ pub fn declared_constants(source: &str) -> Result<Vec<ConstDecl>, String> {
     Ok(out)
 }
 
+/// Top-level `const` declarations as (0-based line index, (name, value
+/// text)); an unreadable script has none.
+pub fn declared_consts(source: &str) -> Vec<(usize, (String, String))> {
+    declared_constants(source)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|d| (d.line - 1, (d.name, d.value)))
+        .collect()
+}
+
 /// A Rhai string literal for `s`.
 fn quote(s: &str) -> String {
     let mut q = String::from("\"");
@@ -251,20 +269,29 @@ pub fn literal_for(decl: &ConstDecl, value: &str) -> Result<String, String> {
         ConstKind::Bool => match value.trim() {
             "true" | "false" => Ok(value.trim().to_string()),
             _ => Err(format!(
-                "{name} is a bool constant ({declared}); `{value}` is not true or false"
+                "{name} is a bool constant ({declared}): expected true or false, got `{value}`"
             )),
         },
         ConstKind::Float => match number.parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(float_literal(x)),
-            _ => Err(format!(
-                "{name} is a float constant ({declared}); `{value}` is not a finite number"
+            Ok(_) => Err(format!(
+                "{name} is a float constant ({declared}): expected a finite number, got `{value}`"
+            )),
+            Err(_) => Err(format!(
+                "{name} is a float constant ({declared}): expected a number, got `{value}`"
             )),
         },
         ConstKind::Integer => match number.parse::<i64>() {
             Ok(i) => Ok(i.to_string()),
-            Err(_) => Err(format!(
-                "{name} is an integer constant ({declared}); `{value}` is not an integer"
-            )),
+            // `4.0` or `1e4` name an integer exactly; `4.5` does not.
+            Err(_) => match number.parse::<f64>() {
+                Ok(x) if x.is_finite() && x.fract() == 0.0 && x.abs() < 9e15 => {
+                    Ok((x as i64).to_string())
+                }
+                _ => Err(format!(
+                    "{name} is an integer constant ({declared}): expected an integer, got `{value}`"
+                )),
+            },
         },
         // No declared kind: the value's own form.
         ConstKind::Expression => {
@@ -402,14 +429,15 @@ mod tests {
         assert_eq!(values(&set(s, "E", "-8").unwrap())[3].1, "-8");
         let e = set(s, "N", "2.5").unwrap_err();
         assert!(
-            e.contains("N is an integer constant") && e.contains("`2.5` is not an integer"),
+            e.contains("N is an integer constant (`const N = 10;` (line 1))")
+                && e.contains("expected an integer, got `2.5`"),
             "{e}"
         );
         let e = set(s, "B", "yes").unwrap_err();
         assert!(e.contains("bool constant") && e.contains("`yes`"), "{e}");
         assert_eq!(values(&set(s, "B", "false").unwrap())[2].1, "false");
         let e = set(s, "X", "nan").unwrap_err();
-        assert!(e.contains("not a finite number"), "{e}");
+        assert!(e.contains("expected a finite number"), "{e}");
     }
 
     #[test]
@@ -452,5 +480,128 @@ mod tests {
             out,
             s.replacen("const KAPPA = 10.0;", "const KAPPA = 20.0;", 1)
         );
+    }
+
+    use proptest::prelude::*;
+
+    /// One generated constant: its declaration kind, initializer text, and
+    /// the value to give it with the literal `--set` must write.
+    fn constant() -> impl Strategy<Value = (String, String, String)> {
+        prop_oneof![
+            (-1000i64..1000, 0i64..100000).prop_map(|(a, b)| (
+                a.to_string(),
+                b.to_string(),
+                b.to_string()
+            )),
+            (-1e3f64..1e3, 0i64..1000).prop_map(|(a, b)| (
+                float_literal(a),
+                b.to_string(),
+                float_literal(b as f64)
+            )),
+            ("[a-z;\"/* ]{0,8}", "[a-z;/ ]{0,8}").prop_map(|(a, b)| (
+                quote(&a),
+                b.clone(),
+                quote(&b)
+            )),
+            any::<(bool, bool)>().prop_map(|(a, b)| (a.to_string(), b.to_string(), b.to_string())),
+            // Multi-line and compound initializers: no declared kind.
+            (0i64..50, 0i64..50).prop_map(|(a, b)| (
+                format!("[{a}, /* ; */\n    {a} + 1]"),
+                b.to_string(),
+                b.to_string()
+            )),
+            (0i64..50, 0i64..50).prop_map(|(a, b)| (
+                format!("(1 +\n // x;y\n {a})"),
+                b.to_string(),
+                b.to_string()
+            )),
+        ]
+    }
+
+    /// What goes between declarations: spaces, newlines, comments with
+    /// `;`, statements with strings and blocks holding their own `const`.
+    fn filler() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just(" ".to_string()),
+            Just("\n".to_string()),
+            Just(" // a;b const Q = 1;\n".to_string()),
+            Just(" /* c;d\n const R = 2; */ ".to_string()),
+            Just("\nlet s = \"x;y const T = 3;\";\n".to_string()),
+            Just("\nif true { const U = 4; }\n".to_string()),
+            Just("\nlet t = `v ${ 1 + 2 } w; const W = 5;`;\n".to_string()),
+            Just("\nlet m = #{ a: 1, b: \"};\" };\n".to_string()),
+        ]
+    }
+
+    /// Assemble a script of constants C0.. with fillers between them; the
+    /// initializer of constant `target` is `with` (or its original).
+    fn assemble(
+        consts: &[(String, String, String)],
+        fill: &[String],
+        target: usize,
+        with: Option<&str>,
+    ) -> String {
+        let mut s = String::new();
+        for (k, (init, _, _)) in consts.iter().enumerate() {
+            let v = if k == target {
+                with.unwrap_or(init)
+            } else {
+                init
+            };
+            s += &format!("const C{k} = {v};");
+            s += &fill[k % fill.len()];
+        }
+        s
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(512))]
+
+        /// Only the named constant's initializer changes, to the literal
+        /// of its declared kind; the result compiles like the input.
+        #[test]
+        fn only_the_named_value_changes(
+            consts in prop::collection::vec(constant(), 1..6),
+            fill in prop::collection::vec(filler(), 1..6),
+            pick in any::<prop::sample::Index>(),
+        ) {
+            let target = pick.index(consts.len());
+            let src = assemble(&consts, &fill, target, None);
+            let (_, given, literal) = &consts[target];
+            let out = apply_overrides(&src, &[(format!("C{target}"), given.clone())]).unwrap();
+            prop_assert_eq!(&out, &assemble(&consts, &fill, target, Some(literal)));
+            let before = declared_constants(&src).unwrap();
+            let after = declared_constants(&out).unwrap();
+            prop_assert_eq!(before.len(), consts.len());
+            prop_assert_eq!(after.len(), consts.len());
+            for (k, (b, a)) in before.iter().zip(&after).enumerate() {
+                prop_assert_eq!(&b.name, &a.name);
+                if k == target {
+                    prop_assert_eq!(&a.value, literal);
+                } else {
+                    prop_assert_eq!(&a.value, &b.value);
+                }
+            }
+            let engine = Engine::new_raw();
+            prop_assert!(engine.compile(&src).is_ok(), "generated script does not compile: {src}");
+            prop_assert!(engine.compile(&out).is_ok(), "rewritten script does not compile: {out}");
+        }
+
+        /// Arbitrary text, and text made of Rhai-ish fragments, never panics.
+        #[test]
+        fn arbitrary_text_never_panics(
+            text in "\\PC{0,200}",
+            parts in prop::collection::vec(prop_oneof![
+                Just("const "), Just("A"), Just(" = "), Just(";"), Just("\""), Just("`"),
+                Just("${"), Just("}"), Just("{"), Just("/*"), Just("*/"), Just("//"),
+                Just("\n"), Just("#{"), Just("("), Just(")"), Just("1.5"), Just("'"), Just("\\"),
+            ], 0..40),
+            value in "\\PC{0,12}",
+        ) {
+            for src in [text, parts.concat()] {
+                let _ = declared_constants(&src);
+                let _ = apply_overrides(&src, &[("A".to_string(), value.clone())]);
+            }
+        }
     }
 }
