@@ -133,9 +133,9 @@ let e = helfrich(#{ kappa: 10.0 }) + area_constraint(#{ k: 1000.0, target: A0 })
 let mc = metropolis(mesh, e, #{ l_min: 1.0, l_max: 1.7, seed: 9 });
 let report = |mc| print(`sweep ${mc.sweeps} E ${mc.energy}`);
 mc.run(HOLD, 50, report);
-let go = GO == "pass";
-if !go { try { load_egg(GO); go = true; } catch {} }
-if !go {
+let released = GO == "pass";
+if !released { try { load_egg(GO); released = true; } catch {} }
+if !released {
     print("holding");
     loop { if SPIN { mc.sweep(); } }
 }
@@ -268,7 +268,13 @@ fn signal_stops_and_resumes_exactly(name: &str, sig: i32, code: i32, report: &st
     for n in [150, 400] {
         assert!(part.join(format!("ck_{n}.json")).exists(), "ck_{n}.json");
     }
-    assert_same_files(&full, &part, &["final.json", "trace.csv", "ck_400.json"]);
+    assert_same_files(&full, &part, &["final.json", "trace.csv"]);
+    // The last checkpoints hold the same state (their run records differ in GO).
+    let state = |d: &Path| {
+        let ck = RunCheckpoint::load(&d.join("ck_400.json")).unwrap();
+        serde_json::to_string(&ck.updaters).unwrap()
+    };
+    assert!(state(&full) == state(&part), "ck_400.json states differ");
     assert_eq!(
         String::from_utf8_lossy(&resumed.stdout),
         lines_after(&reference.stdout, "sweep 100 "),
@@ -384,9 +390,9 @@ for i in 0..(SWEEPS / 500) {
     mc.sweep(500);
     print(`chunk ${i}: sweep ${mc.sweeps} E ${mc.energy}`);
     if mc.sweeps == HOLD {
-        let go = GO == "pass";
-        if !go { try { load_egg(GO); go = true; } catch {} }
-        if !go { print("holding"); loop { } }
+        let released = GO == "pass";
+        if !released { try { load_egg(GO); released = true; } catch {} }
+        if !released { print("holding"); loop { } }
     }
 }
 print(`total ${mc.sweeps}`);
@@ -419,7 +425,10 @@ save_egg(mesh, "final.json");
     );
     assert_eq!(status, Some(130), "{err}");
     std::fs::copy(full.join("final.json"), &go).unwrap();
-    for (ck, after) in [("ck_1500.json", "chunk 2:"), ("ck_1400.json", "chunk 1:")] {
+    // The stop came in the hold, after "chunk 2" was printed: the checkpoint
+    // is at the last sweep (1500), and what the script did after that sweep
+    // is done again, so both resumed runs print from "chunk 2" on.
+    for (ck, after) in [("ck_1500.json", "chunk 1:"), ("ck_1400.json", "chunk 1:")] {
         let out = d.join(format!("from_{ck}"));
         let r = run(&s, &out, &["--resume", part.join(ck).to_str().unwrap()]);
         assert!(
