@@ -86,7 +86,7 @@ fn tokens(source: &str) -> Result<Vec<Tok>, String> {
     let mut depth = 0usize;
     let mut open_interp = false;
     let mut last = None;
-    while let Some((token, pos)) = it.next() {
+    for (token, pos) in it {
         // Every token starts after the one before. At the end of a text that
         // ends inside a block comment, the tokenizer (with comments on)
         // returns the same empty comment again and again: stop there.
