@@ -10,4 +10,5 @@ pub mod fs_args;
 pub mod render;
 pub mod repl;
 pub mod run;
+pub mod signals;
 pub mod stability;

@@ -6,8 +6,9 @@
 
 use super::manifest::{MemberRecord, Status, CHECKPOINT_FILE, LOG_FILE};
 use super::spec::Member;
+use crate::io::checkpoint::{script_hash, RunIdentity};
 use crate::script::{
-    api_mc_export::write_checkpoint, overrides, set_thread_stop_flag, RunOptions, ScriptHost,
+    api_mc_export::write_run_checkpoint, overrides, set_thread_stop_flag, RunOptions, ScriptHost,
 };
 use rhai::Scope;
 use std::cell::RefCell;
@@ -54,9 +55,9 @@ pub enum Event {
 }
 
 /// Where a stopped member continues from: the one place an ensemble decides
-/// to resume, against `flippy run --resume`'s semantics (the checkpoint
-/// replaces the script's first `metropolis(...)`, and `mc.run(total)` counts
-/// the sweeps already done).
+/// to resume. The member's checkpoint is a run checkpoint, as `flippy run`
+/// writes: resuming replays the script with its sweeps fast-forwarded to it
+/// (see `script::replay`), so loops and schedules continue exactly.
 pub fn resume_point(member_dir: &Path, status: Option<Status>) -> Option<PathBuf> {
     let ck = member_dir.join(CHECKPOINT_FILE);
     match status {
@@ -145,9 +146,24 @@ pub fn run_member(setup: &Setup, job: &Job, stop: &Arc<AtomicBool>) -> MemberRec
         set_thread_stop_flag(Some(stop.clone()), log.try_clone().ok());
         let log = Rc::new(RefCell::new(log));
         let mut host = ScriptHost::new(run_options(setup, job));
+        // The identity its printed `flippy run` command records, so that
+        // the member's checkpoint is that command's checkpoint.
+        host.ctx.run.borrow_mut().identity = RunIdentity {
+            script: setup.script_name.clone(),
+            script_hash: script_hash(&setup.source),
+            sets: sets.clone(),
+            seed: Some(job.member.seed),
+            checkpoint_every: setup.checkpoint_every,
+            checkpoint: CHECKPOINT_FILE.to_string(),
+        };
         let l = log.clone();
+        let c = host.ctx.clone();
         host.engine.on_print(move |s| {
-            let _ = writeln!(l.borrow_mut(), "{s}");
+            // A resumed member's prints before its checkpoint are in the log
+            // already (written by the run that made the checkpoint).
+            if !c.run.borrow().replaying() {
+                let _ = writeln!(l.borrow_mut(), "{s}");
+            }
         });
         let l = log.clone();
         host.engine.on_debug(move |s, src, pos| {
@@ -156,22 +172,19 @@ pub fn run_member(setup: &Setup, job: &Job, stop: &Arc<AtomicBool>) -> MemberRec
         // The scope outlives the run: it holds the updaters a stopped
         // member's checkpoint is written from.
         let mut scope = Scope::new();
-        let r = host.run_source(&setup.script_name, &source, &mut scope);
+        let r = host.run_script(&setup.script_name, &source, &mut scope);
         let r = match r {
             Ok(()) => (Status::Done, None),
-            Err(msg) if msg.contains("interrupted (Ctrl-C)") => {
-                // As `flippy run` does on Ctrl-C: the state of the last
-                // updater goes to the member's checkpoint.
-                let note = match host.ctx.last_updater() {
+            Err(f) if f.stopped.is_some() => {
+                // As `flippy run` does on a stop: the run checkpoint, taken
+                // at the updater that was sweeping.
+                let current = host.ctx.run.borrow().current();
+                let note = match current {
                     Some(mc) => {
-                        let st = mc.0.borrow();
-                        let path = host.ctx.checkpoint_path(st.updater.sweeps());
-                        match write_checkpoint(&st, &path) {
-                            Ok(()) => format!(
-                                "stopped at sweep {}; checkpoint {}",
-                                st.updater.sweeps(),
-                                path.display()
-                            ),
+                        let n = mc.read().map(|st| st.updater.sweeps()).unwrap_or(0);
+                        let path = host.ctx.checkpoint_path(n);
+                        match write_run_checkpoint(&host.ctx, &mc, &path) {
+                            Ok(()) => format!("stopped at sweep {n}; checkpoint {}", path.display()),
                             Err(e) => format!("stopped; the checkpoint failed: {e}"),
                         }
                     }
@@ -180,7 +193,8 @@ pub fn run_member(setup: &Setup, job: &Job, stop: &Arc<AtomicBool>) -> MemberRec
                 let _ = writeln!(log.borrow_mut(), "--- {note} ---");
                 (Status::Interrupted, Some(note))
             }
-            Err(msg) => {
+            Err(f) => {
+                let msg = f.message;
                 let _ = writeln!(log.borrow_mut(), "{msg}");
                 (Status::Failed, Some(msg))
             }
