@@ -10,7 +10,6 @@
 //! docs/ARCHITECTURE.md draws the crate graph.
 
 #![warn(missing_docs)]
-
 // Every `unsafe` block states why it is sound, and so does every unsafe
 // operation inside an `unsafe fn` (its body is not one blanket licence).
 #![deny(clippy::undocumented_unsafe_blocks)]

@@ -761,7 +761,13 @@ fn resumed_trajectory_appends_each_frame_once() {
     ok(common::run_quiet(
         &script,
         &part,
-        &["--resume", part.join("checkpoint.json").to_str().unwrap()],
+        // The checkpoint's run was asked for 35 sweeps: extend it to 50.
+        &[
+            "--resume",
+            part.join("checkpoint.json").to_str().unwrap(),
+            "--set",
+            "SWEEPS=50",
+        ],
     ));
     let frames = read_pvd(&part.join("t.pvd"));
     let times: Vec<f64> = frames.iter().map(|f| f.0).collect();

@@ -198,7 +198,8 @@ fn run_options_act_on_the_script() {
     let h = host(&seeded, |o| o.max_operations = 10_000);
     let e = run(&h, "let x = 0;\nloop { x += 1; }\n").unwrap_err();
     assert!(
-        e.contains("run.rhai:2:") && e.contains("Too many operations"),
+        e.contains("run.rhai:2:")
+            && e.contains("more than 10000 operations, the limit set by --max-operations"),
         "{e}"
     );
 

@@ -80,7 +80,9 @@ pub fn run_options(setup: &Setup, job: &Job) -> RunOptions {
         // Confined as its printed `flippy run` command is: writes under its
         // own directory, reads beside the script and there.
         fs: crate::script::sandbox::FsPolicy::confined(
-            vec![crate::cli::fs_args::script_dir(Path::new(&setup.script_name))],
+            vec![crate::cli::fs_args::script_dir(Path::new(
+                &setup.script_name,
+            ))],
             Vec::new(),
         ),
     }
@@ -184,7 +186,9 @@ pub fn run_member(setup: &Setup, job: &Job, stop: &Arc<AtomicBool>) -> MemberRec
                         let n = mc.read().map(|st| st.updater.sweeps()).unwrap_or(0);
                         let path = host.ctx.checkpoint_path(n);
                         match write_run_checkpoint(&host.ctx, &mc, &path) {
-                            Ok(()) => format!("stopped at sweep {n}; checkpoint {}", path.display()),
+                            Ok(()) => {
+                                format!("stopped at sweep {n}; checkpoint {}", path.display())
+                            }
                             Err(e) => format!("stopped; the checkpoint failed: {e}"),
                         }
                     }

@@ -2,9 +2,9 @@
 //! [`crate::mesh::repair`]): the explicit way to read hand-written eggs whose
 //! rings are unordered or oriented inward.
 
-use crate::geometry::Membrane;
 use crate::checkpoint::membrane_from_egg;
 use crate::egg::parse_egg;
+use crate::geometry::Membrane;
 use crate::mesh::repair::{repair_rings, RepairReport};
 use crate::mesh::Vec3;
 use std::path::Path;

@@ -166,7 +166,10 @@ fn start_trajectory(ctx: &Ctx, mc: &McHandle, path: &str, opts: Map) -> SResult<
         Some(s) if !s.is_empty() && !path.ends_with('/') => s.to_string(),
         _ => return err(format!("trajectory: `{path}` does not name a file")),
     };
-    let start = mc.read()?.updater.sweeps();
+    // A resumed run replays the script: this updater is then still on its
+    // way to the checkpoint's sweep, whose frames the first run wrote.
+    let resume_at = ctx.run.borrow().resume_target(mc);
+    let start = resume_at.unwrap_or(mc.read()?.updater.sweeps());
     let mut frames = Vec::new();
     if start > 0 && pvd.exists() {
         // A resumed run: keep the frames up to the resume point, then append.
@@ -191,7 +194,9 @@ fn start_trajectory(ctx: &Ctx, mc: &McHandle, path: &str, opts: Map) -> SResult<
         every,
         frames,
     };
-    if start.is_multiple_of(every) && t.last() != Some(start as f64) {
+    if resume_at.is_some() {
+        // Nothing to write until the run is back at its checkpoint.
+    } else if start.is_multiple_of(every) && t.last() != Some(start as f64) {
         let st = mc.read()?;
         let m = MeshHandle(st.mesh.clone());
         lift(t.write_frame(&*m.read()?, start))?;

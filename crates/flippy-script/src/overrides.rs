@@ -491,7 +491,7 @@ mod tests {
 
     #[test]
     fn the_repository_scripts_keep_every_other_byte() {
-        let s = include_str!("../../scripts/biconcave.rhai");
+        let s = include_str!("../../../scripts/biconcave.rhai");
         let out = set(s, "SWEEPS", "3000").unwrap();
         assert_eq!(
             out,

@@ -261,6 +261,17 @@ impl RunLog {
             .is_some_and(|k| matches!(self.entries[k].phase, Phase::Replaying { .. }))
     }
 
+    /// The sweep count `mc` had at the checkpoint this run resumes, while
+    /// it is still fast-forwarding to it (outputs up to that sweep were
+    /// written by the run that made the checkpoint).
+    pub fn resume_target(&self, mc: &McHandle) -> Option<u64> {
+        let k = self.index_of(mc)?;
+        match &self.entries[k].phase {
+            Phase::Replaying { target, .. } => Some(*target),
+            _ => None,
+        }
+    }
+
     /// The sweep count to report for `mc` while it fast-forwards.
     pub fn virtual_sweeps(&self, mc: &McHandle) -> Option<u64> {
         let k = self.index_of(mc)?;
