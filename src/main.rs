@@ -82,12 +82,14 @@ enum Command {
     },
     /// Benchmarks (attempts per second); the last line printed is JSON.
     #[command(
-        after_help = "Examples:\n  flippy bench biconcave --n-triang 7 --sweeps 2000\n  flippy bench biconcave --energy all\n  flippy bench needs --sweeps 1000"
+        after_help = "Examples:\n  flippy bench biconcave --n-triang 7 --sweeps 2000\n  flippy bench biconcave --energy all\n  flippy bench sizes --sweeps 2000\n  flippy bench needs --sweeps 1000"
     )]
     Bench {
-        /// Which benchmark: biconcave (the paper's demo scene), or needs (the
-        /// demo with bending-free energies, computing only area and volume).
-        #[arg(value_parser = ["biconcave", "needs"])]
+        /// Which benchmark: biconcave (the paper's demo scene), sizes (the
+        /// demo at 642, 2562, 10242 and 40962 nodes with equal work: --sweeps
+        /// at 642 nodes, scaled by 642/nodes), or needs (the demo with
+        /// bending-free energies, computing only area and volume).
+        #[arg(value_parser = ["biconcave", "sizes", "needs"])]
         which: String,
         /// Mesh level n_triang.
         #[arg(long, default_value_t = 7)]
@@ -104,6 +106,15 @@ enum Command {
         /// Turn on strict self-avoidance (triangle–triangle checks) to measure its cost.
         #[arg(long)]
         strict: bool,
+        /// Number of threads for the parallel sweep. flippy has no parallel
+        /// sweep yet: values other than 1 are refused.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Nodes per visit block of the move and C++-protocol flip sweeps
+        /// (default: the engine's; a value ≥ the node count gives one fully
+        /// shuffled order). For locality measurements; changes the trajectory.
+        #[arg(long)]
+        visit_block: Option<usize>,
     },
     /// Render an egg file as a shaded PNG (coloured by mean curvature) and an SVG cross-section.
     #[command(
@@ -207,11 +218,18 @@ fn main() -> ExitCode {
             seed,
             energy,
             strict,
+            threads,
+            visit_block,
         } => {
-            if which == "needs" {
+            if let Err(e) = cli::bench::check_threads(threads) {
+                eprintln!("error: {e}");
+                2
+            } else if which == "needs" {
                 cli::bench_needs::needs_command(n_triang, sweeps, seed)
+            } else if which == "sizes" {
+                cli::bench::sizes_command(sweeps, seed, visit_block)
             } else {
-                cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict)
+                cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict, visit_block)
             }
         }
         Command::Render { egg, view, out } => cli::render::render(&egg, &view, out),

@@ -1,5 +1,7 @@
 //! `flippy bench`: the paper's demo scene run without writing files, reporting
-//! attempts per second and the final physical state as one JSON line.
+//! attempts per second and the final physical state as one JSON line; and
+//! `flippy bench sizes`, the same scene from 642 to 40962 nodes at equal work,
+//! to see whether an attempt's cost depends on the membrane's size.
 
 use crate::energy::Energy;
 use crate::geometry::Membrane;
@@ -30,6 +32,35 @@ pub struct BenchResult {
     pub volume: f64,
     /// Final unit bending energy.
     pub unit_bending_energy: f64,
+    /// CPU time (user + system) of the sweeps' thread, where measured: on a
+    /// loaded machine wall time counts other processes' time slices, CPU time
+    /// does not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+    /// Attempts per CPU second, where CPU time was measured.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub attempts_per_cpu_second: Option<f64>,
+}
+
+/// CPU time (user + system) the calling thread has used so far, in seconds.
+#[cfg(target_os = "linux")]
+pub fn thread_cpu_seconds() -> Option<f64> {
+    let mut ru = std::mem::MaybeUninit::<libc::rusage>::uninit();
+    // SAFETY: getrusage only writes the struct it is given, fully, on success.
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_THREAD, ru.as_mut_ptr()) };
+    if rc != 0 {
+        return None;
+    }
+    // SAFETY: rc == 0, so the struct was written.
+    let ru = unsafe { ru.assume_init() };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    Some(t(ru.ru_utime) + t(ru.ru_stime))
+}
+
+/// CPU time of the calling thread: not measured on this platform.
+#[cfg(not(target_os = "linux"))]
+pub fn thread_cpu_seconds() -> Option<f64> {
+    None
 }
 
 /// Run the demo scene for `sweeps` sweeps, with an optional user energy that
@@ -40,6 +71,7 @@ pub fn run_demo(
     seed: u64,
     user: Option<Box<dyn UserEnergy>>,
     strict: bool,
+    visit_block: Option<usize>,
 ) -> Result<BenchResult, String> {
     let DemoScene {
         mut membrane,
@@ -55,16 +87,17 @@ pub fn run_demo(
     };
     let mut mc = Updater::new(&membrane, native, params)?;
     mc.user = user;
+    if let Some(b) = visit_block {
+        mc.set_visit_block(b);
+    }
+    let c0 = thread_cpu_seconds();
     let t0 = Instant::now();
     for _ in 0..sweeps {
         mc.sweep(&mut membrane)?;
     }
-    Ok(BenchResult::of(
-        &membrane,
-        &mc,
-        sweeps,
-        t0.elapsed().as_secs_f64(),
-    ))
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = thread_cpu_seconds().zip(c0).map(|(b, a)| b - a);
+    Ok(BenchResult::of(&membrane, &mc, sweeps, wall).with_cpu(cpu))
 }
 
 impl BenchResult {
@@ -82,7 +115,18 @@ impl BenchResult {
             area: membrane.area(),
             volume: membrane.volume(),
             unit_bending_energy: membrane.unit_bending_energy(),
+            cpu_seconds: None,
+            attempts_per_cpu_second: None,
         }
+    }
+
+    /// The same figures with the sweeps' CPU time (if measured).
+    pub fn with_cpu(mut self, cpu_seconds: Option<f64>) -> BenchResult {
+        self.cpu_seconds = cpu_seconds;
+        self.attempts_per_cpu_second = cpu_seconds
+            .filter(|&c| c > 0.0)
+            .map(|c| (2 * self.nodes as u64 * self.sweeps) as f64 / c);
+        self
     }
 }
 
@@ -185,7 +229,18 @@ pub fn run_demo_script(
 
 /// `flippy bench biconcave`: print figures, then one JSON line (`strict`:
 /// the native energy with strict self-avoidance on).
-pub fn bench_command(n_triang: usize, sweeps: u64, seed: u64, energy: &str, strict: bool) -> i32 {
+pub fn bench_command(
+    n_triang: usize,
+    sweeps: u64,
+    seed: u64,
+    energy: &str,
+    strict: bool,
+    visit_block: Option<usize>,
+) -> i32 {
+    if visit_block.is_some() && energy != "native" {
+        eprintln!("error: --visit-block is measured with --energy native only");
+        return 2;
+    }
     if strict && energy != "native" {
         eprintln!("error: --strict is measured with --energy native only");
         return 2;
@@ -204,17 +259,21 @@ pub fn bench_command(n_triang: usize, sweeps: u64, seed: u64, energy: &str, stri
             sweeps
         };
         let r = match *mode {
-            "native" => run_demo(n_triang, s, seed, None, strict),
+            "native" => run_demo(n_triang, s, seed, None, strict, visit_block),
             "script" => run_demo_script(n_triang, s, seed, false),
             _ => run_demo_script(n_triang, s, seed, true),
         };
         match r {
             Ok(r) => {
                 eprintln!(
-                    "{mode:>20}: {} nodes, {} sweeps in {:.3} s: {:.3} M attempts/s, acceptance move {:.3} flip {:.3}",
+                    "{mode:>20}: {} nodes, {} sweeps in {:.3} s{}: {:.3} M attempts/s, acceptance move {:.3} flip {:.3}",
                     r.nodes,
                     r.sweeps,
                     r.seconds,
+                    r.attempts_per_cpu_second.map_or(String::new(), |a| format!(
+                        " ({:.3} M attempts per CPU second)",
+                        a / 1e6
+                    )),
                     r.attempts_per_second / 1e6,
                     r.move_acceptance,
                     r.flip_acceptance
@@ -246,4 +305,102 @@ pub fn bench_command(n_triang: usize, sweeps: u64, seed: u64, energy: &str, stri
         println!("{}", serde_json::Value::Object(obj));
     }
     0
+}
+
+/// Mesh levels of `flippy bench sizes`: 642, 2562, 10242 and 40962 nodes.
+pub const SIZE_LEVELS: [usize; 4] = [7, 15, 31, 63];
+
+/// Nodes of the icosphere at level `n_triang`: 10 (n_triang + 1)² + 2.
+pub fn icosphere_nodes(n_triang: usize) -> usize {
+    10 * (n_triang + 1) * (n_triang + 1) + 2
+}
+
+/// Sweeps at level `n_triang` that make as many attempts as `sweeps_642`
+/// sweeps of the 642-node membrane (at least one).
+pub fn equal_work_sweeps(sweeps_642: u64, n_triang: usize) -> u64 {
+    let n = icosphere_nodes(n_triang) as f64;
+    ((sweeps_642 as f64 * 642.0 / n).round() as u64).max(1)
+}
+
+/// `flippy bench sizes`: the native demo scene at every [`SIZE_LEVELS`]
+/// level with equal work (`sweeps_642` sweeps at 642 nodes, scaled by
+/// 642 / nodes elsewhere); prints attempts/s and each size's rate as a
+/// fraction of the 642-node rate (per CPU second of the sweeps' thread where
+/// the platform measures it, else per wall second), then one JSON line.
+pub fn sizes_command(sweeps_642: u64, seed: u64, visit_block: Option<usize>) -> i32 {
+    let mut rows = Vec::new();
+    let mut base = None;
+    for &n_triang in &SIZE_LEVELS {
+        let sweeps = equal_work_sweeps(sweeps_642, n_triang);
+        let r = match run_demo(n_triang, sweeps, seed, None, false, visit_block) {
+            Ok(r) => r,
+            Err(e) => {
+                eprintln!("error: n_triang {n_triang}: {e}");
+                return 1;
+            }
+        };
+        // Per CPU second where measured: on a loaded machine the wall-clock
+        // rate mostly measures the other processes.
+        let rate = r.attempts_per_cpu_second.unwrap_or(r.attempts_per_second);
+        let base = *base.get_or_insert(rate);
+        let ratio = rate / base;
+        eprintln!(
+            "{:>6} nodes, {:>5} sweeps in {:.3} s ({} CPU): {:.3} M attempts per {} second, {:.2}× the 642-node rate",
+            r.nodes,
+            r.sweeps,
+            r.seconds,
+            r.cpu_seconds.map_or("unmeasured".into(), |c| format!("{c:.3} s")),
+            rate / 1e6,
+            if r.attempts_per_cpu_second.is_some() { "CPU" } else { "wall" },
+            ratio
+        );
+        let mut v = serde_json::to_value(&r).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("ratio_to_642".into(), ratio.into());
+        }
+        rows.push(v);
+    }
+    println!("{}", serde_json::Value::Array(rows));
+    0
+}
+
+/// The `--threads` option: the number of OS threads for the parallel sweep.
+/// flippy has no parallel sweep yet, so only 1 is accepted; any other value
+/// is refused rather than silently run on one thread.
+pub fn check_threads(threads: usize) -> Result<(), String> {
+    match threads {
+        1 => Ok(()),
+        0 => Err("--threads 0: the number of threads must be at least 1".into()),
+        t => Err(format!(
+            "--threads {t}: flippy has no parallel sweep yet; every benchmark runs on one thread (use --threads 1)"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_are_the_issue_levels_at_equal_work() {
+        let nodes: Vec<usize> = SIZE_LEVELS.iter().map(|&n| icosphere_nodes(n)).collect();
+        assert_eq!(nodes, [642, 2562, 10242, 40962]);
+        let attempts = |n: usize| equal_work_sweeps(2000, n) * icosphere_nodes(n) as u64;
+        for &n in &SIZE_LEVELS {
+            let rel = attempts(n) as f64 / attempts(7) as f64;
+            assert!((rel - 1.0).abs() < 0.02, "level {n}: {rel}");
+        }
+        assert_eq!(equal_work_sweeps(1, 63), 1);
+    }
+
+    #[test]
+    fn threads_other_than_one_are_refused() {
+        assert!(check_threads(1).is_ok());
+        let e = check_threads(2).unwrap_err();
+        assert!(
+            e.contains("--threads 2") && e.contains("no parallel sweep"),
+            "{e}"
+        );
+        assert!(check_threads(0).is_err());
+    }
 }

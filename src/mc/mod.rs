@@ -1,14 +1,17 @@
 //! Metropolis updaters: node moves and bond flips with every validity check,
 //! sweeps, temperature, step size, acceptance statistics and the RNG.
 //!
-//! Detailed balance: a move sweep visits the mobile nodes in a freshly shuffled
-//! order (each move is its own reverse). The default flip mode picks an edge
+//! Detailed balance: a move sweep visits the mobile nodes in a freshly drawn
+//! order — blocks of nearby nodes in random order, each block shuffled
+//! ([`layout`] says why that keeps the sweep exact and the data in cache) —
+//! and each move is its own reverse. The default flip mode picks an edge
 //! uniformly at random, with replacement, for every attempt; the
 //! random-neighbour mode picks a random node and a random neighbour and carries
 //! the Hastings factor; the C++ flippy's protocol (shuffled nodes, random
 //! neighbour, no correction) is kept only for comparisons and the benchmark.
 
 mod barostat;
+pub mod layout;
 mod params;
 mod particles;
 pub mod relax;
@@ -63,6 +66,12 @@ pub struct Updater {
     stats: Stats,
     sweeps: u64,
     order: Vec<u32>,
+    /// Scratch for the block order of a sweep.
+    blocks: Vec<u32>,
+    /// Nodes along a Morton curve over the positions at creation (see [`layout`]).
+    layout: Vec<u32>,
+    /// Nodes per visit block ([`layout::VISIT_BLOCK`]).
+    visit_block: usize,
     undo: MoveUndo,
     move_preview: MovePreview,
     flip_preview: FlipPreview,
@@ -88,6 +97,11 @@ pub struct UpdaterState {
     /// rebuilt in canonical order before the next uniform-edge use.
     #[serde(default)]
     pub edges_stale: bool,
+    /// The visit layout (node ids along the Morton curve of the positions
+    /// when the updater was built); empty in checkpoints written before it
+    /// existed, then recomputed from the checkpointed positions.
+    #[serde(default)]
+    pub layout: Vec<u32>,
 }
 
 /// Outcome of one attempted update.
@@ -132,6 +146,9 @@ impl Updater {
             stats: Stats::default(),
             sweeps: 0,
             order: Vec::new(),
+            blocks: Vec::new(),
+            layout: layout::morton_layout(m.mesh().positions()),
+            visit_block: layout::VISIT_BLOCK,
             undo: MoveUndo::default(),
             move_preview: MovePreview::default(),
             flip_preview: FlipPreview::default(),
@@ -229,6 +246,7 @@ impl Updater {
             stats: self.stats.clone(),
             sweeps: self.sweeps,
             edges_stale: self.edges_stale,
+            layout: self.layout.clone(),
         }
     }
 
@@ -260,8 +278,26 @@ impl Updater {
             self.edges = s.edges;
         }
         self.edges_stale = false;
+        if s.layout.is_empty() {
+            self.layout = layout::morton_layout(m.mesh().positions());
+        } else if layout::is_permutation(&s.layout, m.n_nodes()) {
+            self.layout = s.layout;
+        } else {
+            return Err(format!(
+                "checkpoint visit layout is not a permutation of the mesh's {} nodes",
+                m.n_nodes()
+            ));
+        }
         self.synced = m.generation();
         Ok(())
+    }
+
+    /// Nodes per visit block of node-ordered sweeps (default
+    /// [`layout::VISIT_BLOCK`]; `usize::MAX` or any size ≥ the node count
+    /// gives one fully shuffled order, the sweep before blocks existed). For
+    /// measurements: it changes the trajectory, and checkpoints do not carry it.
+    pub fn set_visit_block(&mut self, nodes: usize) {
+        self.visit_block = nodes.max(1);
     }
 
     /// Rebuild cell list and edge list if the membrane changed behind our back.
@@ -274,6 +310,11 @@ impl Updater {
                 self.strict.reset(m.mesh());
             }
             self.edges_stale = true;
+            // Edits that keep the node count keep the layout: any
+            // permutation is a valid one, and the chain's definition stays fixed.
+            if self.layout.len() != m.n_nodes() {
+                self.layout = layout::morton_layout(m.mesh().positions());
+            }
             self.synced = m.generation();
         }
     }
@@ -830,7 +871,7 @@ impl Updater {
     /// [`Updater::move_sweep`] with a borrowed user energy.
     pub fn move_sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
         self.sync(m);
-        self.shuffle_order((0..m.n_nodes() as u32).filter(|&i| !m.mesh().is_frame(i as usize)));
+        self.shuffle_order(|i| !m.mesh().is_frame(i as usize));
         self.visit_order(m, |s, m, i| {
             let d = s.displacement();
             s.try_move(m, i, d, u).map(drop)
@@ -839,11 +880,39 @@ impl Updater {
         Ok(())
     }
 
-    /// `nodes` in a freshly shuffled order, as `self.order`: the visits of a sweep.
-    fn shuffle_order(&mut self, nodes: impl Iterator<Item = u32>) {
+    /// The nodes that pass `keep`, in a freshly drawn order, as `self.order`:
+    /// the visits of a sweep. The kept nodes are taken along the layout and
+    /// cut into blocks of `visit_block`; the blocks come in a shuffled order,
+    /// each block's nodes shuffled. With one block this is one Fisher–Yates
+    /// shuffle of the kept nodes.
+    fn shuffle_order(&mut self, keep: impl Fn(u32) -> bool) {
+        let b = self.visit_block;
+        if self.layout.len() <= b {
+            // One block: the whole-membrane shuffle, in id order as before
+            // blocks existed (so small membranes keep their trajectories).
+            self.order.clear();
+            self.order
+                .extend((0..self.layout.len() as u32).filter(|&i| keep(i)));
+            shuffle(&mut self.order, &mut self.rng);
+            return;
+        }
+        self.blocks.clear();
+        self.blocks
+            .extend(self.layout.iter().copied().filter(|&i| keep(i)));
+        let n = self.blocks.len();
+        let nb = n.div_ceil(b);
+        // Block k is blocks[k b .. (k+1) b]; draw the block order, then
+        // write each block, shuffled, into the visit order.
+        let mut which: Vec<u32> = (0..nb as u32).collect();
+        shuffle(&mut which, &mut self.rng);
         self.order.clear();
-        self.order.extend(nodes);
-        shuffle(&mut self.order, &mut self.rng);
+        for &k in &which {
+            let s = k as usize * b;
+            let e = (s + b).min(n);
+            let at = self.order.len();
+            self.order.extend_from_slice(&self.blocks[s..e]);
+            shuffle(&mut self.order[at..], &mut self.rng);
+        }
     }
 
     /// Run `visit` on each node of `self.order` in turn.
@@ -915,7 +984,7 @@ impl Updater {
                 }
             }
             FlipMode::CppUncorrected => {
-                self.shuffle_order(0..m.n_nodes() as u32);
+                self.shuffle_order(|_| true);
                 self.visit_order(m, |s, m, i| {
                     let j = s.random_neighbour(m, i);
                     let (o, _) = s.try_flip(m, i, j, FlipMode::CppUncorrected, u)?;
@@ -1005,5 +1074,103 @@ fn shuffle(v: &mut [u32], rng: &mut Xoshiro256PlusPlus) {
     for k in (1..v.len()).rev() {
         let j = rng.gen_range(0..=k);
         v.swap(k, j);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::demo::demo_scene;
+
+    fn updater(n_triang: usize) -> (Membrane, Updater) {
+        let s = demo_scene(n_triang, 3).unwrap();
+        let mc = Updater::new(&s.membrane, s.energy, s.params).unwrap();
+        (s.membrane, mc)
+    }
+
+    /// A sweep's order visits every kept node once, block by block: each
+    /// run of `VISIT_BLOCK` visits is one chunk of the layout.
+    #[test]
+    fn block_order_visits_each_node_once_one_block_at_a_time() {
+        let (m, mut mc) = updater(15);
+        let n = m.n_nodes();
+        assert!(n > 4 * layout::VISIT_BLOCK);
+        for keep_odd in [false, true] {
+            let keep = |i: u32| !keep_odd || i % 2 == 1;
+            mc.shuffle_order(keep);
+            let kept: Vec<u32> = mc.layout.iter().copied().filter(|&i| keep(i)).collect();
+            let mut sorted = mc.order.clone();
+            sorted.sort_unstable();
+            let mut want = kept.clone();
+            want.sort_unstable();
+            assert_eq!(sorted, want, "every kept node exactly once");
+            let chunks: Vec<Vec<u32>> = kept
+                .chunks(layout::VISIT_BLOCK)
+                .map(|c| {
+                    let mut c = c.to_vec();
+                    c.sort_unstable();
+                    c
+                })
+                .collect();
+            // Walk the order: each block is a whole layout chunk.
+            let mut at = 0;
+            let mut used = vec![false; chunks.len()];
+            while at < mc.order.len() {
+                let k = chunks
+                    .iter()
+                    .position(|c| c.binary_search(&mc.order[at]).is_ok())
+                    .unwrap();
+                let len = chunks[k].len();
+                let mut got = mc.order[at..at + len].to_vec();
+                got.sort_unstable();
+                assert_eq!(got, chunks[k], "block {k} visited in one piece");
+                assert!(!std::mem::replace(&mut used[k], true), "block {k} twice");
+                at += len;
+            }
+            // And the order within blocks is shuffled, not the layout's.
+            assert_ne!(&mc.order[..], &kept[..]);
+        }
+    }
+
+    /// With one block (a block size ≥ the node count) the order is the
+    /// fully shuffled sweep of before: the same draws from the same stream.
+    #[test]
+    fn one_block_is_the_whole_membrane_shuffle() {
+        let (m, mut mc) = updater(7);
+        mc.set_visit_block(usize::MAX);
+        let mut rng = mc.rng.clone();
+        mc.shuffle_order(|_| true);
+        let mut want: Vec<u32> = (0..m.n_nodes() as u32).collect();
+        shuffle(&mut want, &mut rng);
+        assert_eq!(mc.order, want);
+    }
+
+    /// A checkpointed layout is restored; a missing one is recomputed from
+    /// the positions; a layout that is not a permutation is refused.
+    #[test]
+    fn checkpoint_carries_the_layout() {
+        let (mut m, mut mc) = updater(7);
+        for _ in 0..3 {
+            mc.sweep(&mut m).unwrap();
+        }
+        let st = mc.state();
+        assert_eq!(st.layout, mc.layout);
+        let (_, mut fresh) = updater(7);
+        let s = demo_scene(7, 3).unwrap();
+        assert_ne!(
+            layout::morton_layout(m.mesh().positions()),
+            layout::morton_layout(s.membrane.mesh().positions()),
+            "the membrane moved enough to change its Morton order"
+        );
+        fresh.restore(&m, st.clone()).unwrap();
+        assert_eq!(fresh.layout, mc.layout);
+        let mut old = st.clone();
+        old.layout.clear();
+        fresh.restore(&m, old).unwrap();
+        assert_eq!(fresh.layout, layout::morton_layout(m.mesh().positions()));
+        let mut bad = st;
+        bad.layout[0] = bad.layout[1];
+        let e = fresh.restore(&m, bad).unwrap_err();
+        assert!(e.contains("not a permutation"), "{e}");
     }
 }
