@@ -33,11 +33,11 @@ pub const VISIT_BLOCK: usize = 256;
 /// Spread the low 21 bits of `v` to every third bit.
 fn spread3(v: u64) -> u64 {
     let mut x = v & 0x1f_ffff;
-    x = (x | x << 32) & 0x001f_0000_0000_ffff;
-    x = (x | x << 16) & 0x001f_0000_ff00_00ff;
-    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
-    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
-    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x = (x | (x << 32)) & 0x001f_0000_0000_ffff;
+    x = (x | (x << 16)) & 0x001f_0000_ff00_00ff;
+    x = (x | (x << 8)) & 0x100f_00f0_0f00_f00f;
+    x = (x | (x << 4)) & 0x10c3_0c30_c30c_30c3;
+    x = (x | (x << 2)) & 0x1249_2492_4924_9249;
     x
 }
 
@@ -48,7 +48,7 @@ fn morton(p: &Vec3, lo: &Vec3, inv: &Vec3) -> u64 {
         let t = ((p[k] - lo[k]) * inv[k]).clamp(0.0, 1.0);
         (t * ((1u64 << 21) - 1) as f64) as u64
     };
-    spread3(q(0)) | spread3(q(1)) << 1 | spread3(q(2)) << 2
+    spread3(q(0)) | (spread3(q(1)) << 1) | (spread3(q(2)) << 2)
 }
 
 /// Node ids in Morton order of their positions (ties and non-finite
