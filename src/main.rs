@@ -136,13 +136,15 @@ enum Command {
     },
     /// Benchmarks (attempts per second); the last line printed is JSON.
     #[command(
-        after_help = "Examples:\n  flippy bench biconcave --n-triang 7 --sweeps 2000\n  flippy bench biconcave --energy all\n  flippy bench needs --sweeps 1000"
+        after_help = "Examples:\n  flippy bench biconcave --n-triang 7 --sweeps 2000\n  flippy bench biconcave --energy all\n  flippy bench sizes --sweeps 2000\n  flippy bench needs --sweeps 1000"
     )]
     Bench {
-        /// Which benchmark: biconcave (the paper's demo scene), needs (the
-        /// demo with bending-free energies, computing only area and volume), or
+        /// Which benchmark: biconcave (the paper's demo scene), sizes (the
+        /// demo at 642, 2562, 10242 and 40962 nodes with equal work: --sweeps
+        /// at 642 nodes, scaled by 642/nodes), needs (the demo with
+        /// bending-free energies, computing only area and volume), or
         /// ensemble (independent demo members on 1 and on 2 worker threads).
-        #[arg(value_parser = ["biconcave", "needs", "ensemble"])]
+        #[arg(value_parser = ["biconcave", "sizes", "needs", "ensemble"])]
         which: String,
         /// Mesh level n_triang.
         #[arg(long, default_value_t = 7)]
@@ -159,6 +161,15 @@ enum Command {
         /// Turn on strict self-avoidance (triangle–triangle checks) to measure its cost.
         #[arg(long)]
         strict: bool,
+        /// Number of threads for the parallel sweep. flippy has no parallel
+        /// sweep yet: values other than 1 are refused.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Nodes per visit block of the move and C++-protocol flip sweeps
+        /// (default: the engine's; a value ≥ the node count gives one fully
+        /// shuffled order). For locality measurements; changes the trajectory.
+        #[arg(long)]
+        visit_block: Option<usize>,
     },
     /// Render an egg file as a shaded PNG (coloured by mean curvature) and an SVG cross-section.
     #[command(
@@ -326,13 +337,20 @@ fn main() -> ExitCode {
             seed,
             energy,
             strict,
+            threads,
+            visit_block,
         } => {
-            if which == "ensemble" {
+            if let Err(e) = cli::bench::check_threads(threads) {
+                eprintln!("error: {e}");
+                2
+            } else if which == "ensemble" {
                 cli::bench_ensemble::ensemble_command(n_triang, sweeps, seed)
             } else if which == "needs" {
                 cli::bench_needs::needs_command(n_triang, sweeps, seed)
+            } else if which == "sizes" {
+                cli::bench::sizes_command(sweeps, seed, visit_block)
             } else {
-                cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict)
+                cli::bench::bench_command(n_triang, sweeps, seed, &energy, strict, visit_block)
             }
         }
         Command::Render {
