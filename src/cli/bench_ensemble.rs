@@ -27,7 +27,7 @@ fn throughput(
                         if k >= members {
                             return Ok(a);
                         }
-                        let r = run_demo(n_triang, sweeps, seed + k as u64, None, false)?;
+                        let r = run_demo(n_triang, sweeps, seed + k as u64, None, false, None)?;
                         a += 2.0 * r.nodes as f64 * sweeps as f64;
                     }
                 })
