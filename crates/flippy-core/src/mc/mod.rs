@@ -1082,12 +1082,47 @@ fn shuffle(v: &mut [u32], rng: &mut Xoshiro256PlusPlus) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::demo::demo_scene;
+    use crate::energy::{Constraint, Energy};
+    use crate::mesh::{icosphere, icosphere_radius_for_bond};
 
+    /// The demo scene's membrane and updater (flippy-experiments' `demo_scene`,
+    /// which this crate cannot depend on): a squashed icosphere, κ = 10, area
+    /// and volume constraints, the C++ flip protocol.
     fn updater(n_triang: usize) -> (Membrane, Updater) {
-        let s = demo_scene(n_triang, 3).unwrap();
-        let mc = Updater::new(&s.membrane, s.energy, s.params).unwrap();
-        (s.membrane, mc)
+        let l_min = 2.0;
+        let r = icosphere_radius_for_bond(n_triang, l_min);
+        let mut m = Membrane::new(icosphere(n_triang, r).unwrap());
+        m.scale(Vec3::new(1.0, 1.0, 0.8));
+        let energy = Energy {
+            kappa: Some(10.0),
+            area: Some(Constraint {
+                k: 1000.0,
+                target: 4.0 * std::f64::consts::PI * r * r,
+            }),
+            volume: Some(Constraint {
+                k: 100.0,
+                target: 0.6 * 4.0 * std::f64::consts::PI * r.powi(3) / 3.0,
+            }),
+            ..Energy::default()
+        };
+        let params = McParams {
+            kt: 1.0,
+            l_min,
+            l_max: 2.0 * l_min,
+            step: l_min / 8.0,
+            move_shape: MoveShape::Cube,
+            bond_rule: BondRule::Across,
+            flip_mode: FlipMode::CppUncorrected,
+            min_valence: 4,
+            max_valence: None,
+            hard_core: true,
+            strict_self_avoidance: false,
+            frame_tension: None,
+            box_step: 0.01,
+            seed: 3,
+        };
+        let mc = Updater::new(&m, energy, params).unwrap();
+        (m, mc)
     }
 
     /// A sweep's order visits every kept node once, block by block: each
@@ -1157,11 +1192,10 @@ mod tests {
         }
         let st = mc.state();
         assert_eq!(st.layout, mc.layout);
-        let (_, mut fresh) = updater(7);
-        let s = demo_scene(7, 3).unwrap();
+        let (start, mut fresh) = updater(7);
         assert_ne!(
             layout::morton_layout(m.mesh().positions()),
-            layout::morton_layout(s.membrane.mesh().positions()),
+            layout::morton_layout(start.mesh().positions()),
             "the membrane moved enough to change its Morton order"
         );
         fresh.restore(&m, st.clone()).unwrap();
