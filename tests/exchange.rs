@@ -4,12 +4,23 @@
 //! harmonic term in x and y. The x–y part separates, so each rung's well
 //! population P(z > 0) is a 1-D quadrature of exp(−U/kT).
 //!
-//! At the coldest rung the barrier is 25 kT and the step (0.1) is a tenth of
-//! the well separation (2a = 1): plain Metropolis started in the upper well
-//! never leaves it, while exchange over a temperature ladder, or over a ladder
-//! of barrier heights, gives every rung's population within 3 standard errors
-//! (blocks longer than the walkers' round-trip time). A third test recomputes
+//! At the coldest rung the barrier is at least 25 kT from either well (H = 26)
+//! and the step (0.1) is a tenth of the well separation (2a = 1): plain
+//! Metropolis started in the upper well never leaves it, while exchange over a
+//! temperature ladder, or over a ladder of barrier heights, gives every rung's
+//! population within 3 standard errors. The errors are honest: blocks are four
+//! mean round trips long, and blocks four times longer must not give a larger
+//! error beyond the noise of the estimate (a blocking plateau), which fails if
+//! the observable remembers longer than a round trip. A third test recomputes
 //! every swap decision from scratch.
+//!
+//! Why the plateau check: with a ladder of barriers 25 … 1.2 and 10 moves
+//! between exchanges, a walker crossed the barrier about once per 80 rounds
+//! at the top rung but stayed there ~5 rounds per visit, so it kept its well
+//! for ~10 round trips. Blocks of four round trips then gave errors 2.5 times
+//! too small: six seeds scattered by 0.017 about a mean of 0.1209 (exact
+//! 0.1209) while each claimed ± 0.007, and one seed read +5 σ. The rule was
+//! right; the error bar was not.
 
 use flippy::energy::Energy;
 use flippy::ensemble::exchange::{Ladder, Rung};
@@ -19,7 +30,6 @@ use flippy::mesh::{planar_patch, Vec3};
 
 const A: f64 = 0.5;
 const TILT: f64 = 1.0;
-const K_XY: f64 = 1600.0;
 
 /// The double well on node `c` about its rest position `x0`.
 #[derive(Clone)]
@@ -27,6 +37,9 @@ struct DoubleWell {
     c: usize,
     x0: Vec3,
     h: f64,
+    /// Stiffness of the x–y confinement: stiff enough that the bond window
+    /// (bonds in [0.3, 1.7]) cuts off no weight that the quadrature counts.
+    k_xy: f64,
 }
 
 fn u_z(h: f64, z: f64) -> f64 {
@@ -37,7 +50,7 @@ fn u_z(h: f64, z: f64) -> f64 {
 impl DoubleWell {
     fn at(&self, p: Vec3) -> f64 {
         let d = p - self.x0;
-        u_z(self.h, d.z) + 0.5 * K_XY * (d.x * d.x + d.y * d.y)
+        u_z(self.h, d.z) + 0.5 * self.k_xy * (d.x * d.x + d.y * d.y)
     }
 }
 
@@ -112,8 +125,19 @@ fn blocked(x: &[f64], len: usize) -> (f64, f64, usize) {
     (m, (var / nb as f64).sqrt(), nb)
 }
 
+/// A ladder's rungs and how long it runs.
+struct LadderTest<'a> {
+    kts: &'a [f64],
+    hs: &'a [f64],
+    k_xy: f64,
+    /// Moves of the one node between exchanges.
+    every: u64,
+    rounds: u64,
+}
+
 /// Run a ladder and compare every rung's P(z > 0) with the quadrature.
-fn check_ladder(kts: &[f64], hs: &[f64]) {
+fn check_ladder(t: LadderTest) {
+    let (kts, hs) = (t.kts, t.hs);
     let (_, c, x0) = patch(0.0);
     let rungs: Vec<Rung> = kts
         .iter()
@@ -121,7 +145,12 @@ fn check_ladder(kts: &[f64], hs: &[f64]) {
         .map(|(&kt, &h)| Rung {
             kt,
             energy: Energy::default(),
-            user: Some(Box::new(DoubleWell { c, x0, h })),
+            user: Some(Box::new(DoubleWell {
+                c,
+                x0,
+                h,
+                k_xy: t.k_xy,
+            })),
         })
         .collect();
     // Every walker starts in the upper (disfavoured) well.
@@ -129,18 +158,18 @@ fn check_ladder(kts: &[f64], hs: &[f64]) {
     let mut ladder = Ladder::new(rungs, starts, &params(), 3).unwrap();
     ladder.flips = false;
     let n = kts.len();
-    let (every, rounds) = (10, 40_000);
+    let every = t.every;
     let mut up: Vec<Vec<f64>> = vec![Vec::new(); n];
-    ladder.run(2_000, every, |_, _, _| {}).unwrap();
+    ladder.run(t.rounds / 20, every, |_, _, _| {}).unwrap();
     ladder.round_trips.clear();
     ladder
-        .run(rounds, every, |r, m, _| {
+        .run(t.rounds, every, |r, m, _| {
             let z = m.mesh().position(c).z - x0.z;
             up[r].push(if z > 0.0 { 1.0 } else { 0.0 });
         })
         .unwrap();
     let trips = &ladder.round_trips;
-    assert!(trips.len() >= 20, "only {} round trips", trips.len());
+    assert!(trips.len() >= 100, "only {} round trips", trips.len());
     let trip = trips.iter().sum::<u64>() as f64 / trips.len() as f64 * every as f64;
     let len = (4.0 * trip) as usize;
     println!(
@@ -151,24 +180,42 @@ fn check_ladder(kts: &[f64], hs: &[f64]) {
     for r in 0..n {
         let exact = exact_upper(kts[r], hs[r]);
         let (m, se, nb) = blocked(&up[r], len);
+        // The plateau: four times longer blocks, and the uncertainty of
+        // their error estimate, se / √(2(n − 1)).
+        let (_, se4, nb4) = blocked(&up[r], 4 * len);
+        let noise4 = se4 / (2.0 * (nb4 - 1) as f64).sqrt();
         let z = (m - exact) / se;
         println!(
-            "rung {r}: kT {} H {}: P(z>0) = {m:.4} ± {se:.4} ({nb} blocks), exact {exact:.4}, {z:+.2} σ",
+            "rung {r}: kT {} H {}: P(z>0) = {m:.4} ± {se:.4} ({nb} blocks; {se4:.4} ± {noise4:.4} in blocks 4× longer), exact {exact:.4}, {z:+.2} σ",
             kts[r], hs[r]
         );
-        assert!(nb >= 20, "{nb} blocks");
+        assert!(nb >= 80, "{nb} blocks");
+        assert!(
+            se4 < se + 3.0 * noise4,
+            "rung {r}: the error grows with the block length ({se} → {se4} ± {noise4}): the blocks are shorter than the correlation time"
+        );
         assert!(z.abs() < 3.0, "rung {r}: {m} ± {se}, exact {exact}");
         assert!(se < 0.03, "rung {r}: error {se} too large to test anything");
     }
 }
 
 const KTS: [f64; 7] = [1.0, 1.6, 2.5, 4.0, 6.3, 10.0, 16.0];
-const H_COLD: f64 = 25.0;
+/// Barrier height at the coldest rung: the barrier is H + 1 from the lower
+/// well and H − 1 from the upper one (tilt ±1), so ≥ 25 kT from both.
+const H_COLD: f64 = 26.0;
+/// The stiff confinement that the temperature ladder needs (at kT = 16 the
+/// node wanders far in z, and the bonds must stay clear of the window).
+const K_XY_STIFF: f64 = 1600.0;
 
 #[test]
 fn plain_metropolis_stays_in_its_well_at_the_coldest_rung() {
     let (mut m, c, x0) = patch(A);
-    let mut dw = DoubleWell { c, x0, h: H_COLD };
+    let mut dw = DoubleWell {
+        c,
+        x0,
+        h: H_COLD,
+        k_xy: K_XY_STIFF,
+    };
     let mut mc = flippy::mc::Updater::new(&m, Energy::default(), params()).unwrap();
     let mut upper = 0;
     let n = 400_000;
@@ -190,19 +237,30 @@ fn plain_metropolis_stays_in_its_well_at_the_coldest_rung() {
 
 #[test]
 fn temperature_exchange_gives_the_exact_well_populations() {
-    check_ladder(&KTS, &[H_COLD; 7]);
+    check_ladder(LadderTest {
+        kts: &KTS,
+        hs: &[H_COLD; 7],
+        k_xy: K_XY_STIFF,
+        every: 10,
+        rounds: 40_000,
+    });
 }
 
-/// Not yet passing: with every walker started in the upper well the cold
-/// rungs come out high (P = 0.140 ± 0.004 against 0.1209 at 1.2·10⁶ sweeps,
-/// +5 σ; the same run started in the lower well gives +0.8 σ at 4·10⁵). The
-/// swap decisions themselves check out (`swap_decisions_recomputed_from_scratch`
-/// covers Hamiltonian pairs); whether the blocked error (blocks of four mean
-/// round trips) is too small here or something is biased is open.
+/// A ladder of barrier heights at kT = 1, down to a rung with no barrier at
+/// all (H = 0.6 < tilt / 1.54), with 100 moves between exchanges so that a
+/// walker forgets its well during one visit to the top rungs. The x–y
+/// confinement is softer than the temperature test's (at kT = 1 the bonds
+/// stay clear of the window at σ_xy = 0.05) so that the node diffuses in z
+/// faster: the proposal is a ball, and a stiff x–y term rejects most of it.
 #[test]
-#[ignore = "open: +5 σ at the cold rungs, see the comment"]
 fn hamiltonian_exchange_over_the_barrier_height_is_exact() {
-    check_ladder(&[1.0; 7], &[25.0, 15.0, 9.0, 5.4, 3.2, 2.0, 1.2]);
+    check_ladder(LadderTest {
+        kts: &[1.0; 5],
+        hs: &[H_COLD, 10.0, 4.0, 1.6, 0.6],
+        k_xy: 400.0,
+        every: 100,
+        rounds: 12_000,
+    });
 }
 
 /// Every swap decision and the acceptance rates, recomputed from the
@@ -216,7 +274,12 @@ fn swap_decisions_recomputed_from_scratch() {
         .map(|r| Rung {
             kt: kts[r],
             energy: Energy::default(),
-            user: Some(Box::new(DoubleWell { c, x0, h: hs[r] })),
+            user: Some(Box::new(DoubleWell {
+                c,
+                x0,
+                h: hs[r],
+                k_xy: K_XY_STIFF,
+            })),
         })
         .collect();
     let starts = (0..4)
@@ -225,7 +288,15 @@ fn swap_decisions_recomputed_from_scratch() {
     let mut ladder = Ladder::new(rungs, starts, &params(), 9).unwrap();
     ladder.flips = false;
     ladder.record = true;
-    let energy = |h: f64, p: Vec3| DoubleWell { c, x0, h }.at(p);
+    let energy = |h: f64, p: Vec3| {
+        DoubleWell {
+            c,
+            x0,
+            h,
+            k_xy: K_XY_STIFF,
+        }
+        .at(p)
+    };
     let (mut attempts, mut accepted) = ([0u64; 3], [0u64; 3]);
     for round in 0..4000u64 {
         ladder.sweep(5).unwrap();
