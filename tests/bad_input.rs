@@ -210,6 +210,14 @@ fn ck_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
     serde_json::to_vec(&c).unwrap()
 }
 
+/// The checkpoint's one updater state alone (what `checkpoint(mc, path)`
+/// writes and `resume(mesh, energy, path)` reads), with `f` applied.
+fn state_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
+    let mut c = checkpoint()["updaters"][0]["state"].clone();
+    f(&mut c);
+    serde_json::to_vec(&c).unwrap()
+}
+
 /// The checkpoint with `f` applied to the run checkpoint itself.
 fn run_ck_with(f: impl FnOnce(&mut Value)) -> Vec<u8> {
     let mut c = checkpoint();
@@ -452,6 +460,15 @@ fn catalogue() -> Vec<Case> {
             &["case.rhai:3:", "cannot write", "sub"],
         )
         .leaves(&["sub/x.json"]),
+        // ---- scripts: property typos name the user's kind of value and its properties ----
+        Case::script("mesh_property_typo", "let m = icosphere(1, 3.0);\nprint(m.nodez);\n", &["case.rhai:2:", "a mesh has no property `nodez` (did you mean `nodes`?); its properties are: area, boundary,"]),
+        Case::script("node_property_typo", "let m = icosphere(1, 3.0);\nlet n = m.node(0);\nprint(n.positon);\n", &["case.rhai:3:", "a node has no property `positon`; its properties are: ", "neighbours", "pos,"]),
+        Case::script("updater_property_typo", "let m = icosphere(1, 3.0);\nlet mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6 });\nprint(mc.sweepz);\n", &["case.rhai:3:", "an updater has no property `sweepz` (did you mean `sweeps`?); its properties are: ", "move_acceptance"]),
+        Case::script("energy_property_typo", "let e = helfrich(#{ kappa: 1.0 });\nprint(e.kappa);\n", &["case.rhai:2:", "an energy has no property `kappa`"]),
+        Case::script("custom_energy_mesh_typo", &with_energy("fn e(node, mesh, p) { mesh.nodez * 0.0 }", "helfrich(#{ kappa: 1.0 }) + custom_energy(Fn(\"e\"), #{})"), &["a mesh has no property `nodez` (did you mean `nodes`?)"]),
+        Case::script("updater_setter_typo", "let m = icosphere(1, 3.0);\nlet mc = metropolis(m, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.6 });\nmc.kt = 0.5;\n", &["case.rhai:3:", "an updater has no property `kt` that a script can set (did you mean `kT`?); the ones it can set are: kT, step"]),
+        Case::script("mesh_setter", "let m = icosphere(1, 3.0);\nm.nodes = 3;\n", &["case.rhai:2:", "a mesh has no property `nodes` that a script can set (no property of a mesh can be set)"]),
+        Case::script("save_to_an_empty_name", "let m = icosphere(1, 3.0);\nsave_egg(m, \"\");\n", &["case.rhai:2:", "save_egg: the file name is empty"]),
         Case::script(
             "error_after_a_save",
             "let m = icosphere(1, 3.0);\nsave_egg(m, \"before.json\");\nm.set_c0(42, 0.0);\nsave_egg(m, \"after.json\");\n",
@@ -490,6 +507,12 @@ fn catalogue() -> Vec<Case> {
         Case::load("egg_valence_two", "e.json", egg_with(|e| {
             ring(e, "6").truncate(2);
         }), "load_egg", &["node 6, field `nn_ids`", "only 2 neighbours", "at least 3"]),
+        // A finite but non-physical coordinate: its square overflows, so areas
+        // and curvatures would be inf/NaN; refused naming the node and key.
+        Case::load("egg_node_at_1e300", "e.json", egg_with(|e| e["3"]["pos"][2] = json!(1e300)), "load_egg", &["node 3, field `pos`", "z = 1e300 is beyond ±1e50"]),
+        Case::script("set_position_at_1e300", "let m = icosphere(1, 3.0);\nm.set_position(0, [0.0, 0.0, 1e300]);\n", &["set_position: node 0:", "z = 1e300 is beyond ±1e50"]),
+        Case::script("scale_beyond_range", "let m = icosphere(1, 3.0);\nm.scale(1e299);\n", &["scale: node 0:", "is beyond ±1e50"]),
+        Case::script("translate_beyond_range", "let m = icosphere(1, 3.0);\nm.translate(-1e300, 0.0, 0.0);\n", &["translate: node 0:", "x = -1e300 is beyond ±1e50"]),
         // JSON has no NaN: the syntax error names the node and key it is in.
         Case::load("egg_nan_position", "e.json", String::from_utf8(egg_with(|e| e["3"]["pos"][0] = json!("@NAN@"))).unwrap().replace("\"@NAN@\"", "NaN").into_bytes(), "load_egg", &["node 3, field `pos`", "`NaN` is not valid JSON"]),
         // A repair that would have to guess is refused.
@@ -531,7 +554,11 @@ fn catalogue() -> Vec<Case> {
         Case::resume("ck_c0_count", ck_with(|c| {
             c["c0"].as_array_mut().unwrap().pop();
         }), &["ck.json", "checkpoint has 41 c0 values for 42 nodes"]),
-        Case::resume("ck_other_energy", ck_with(|c| c["energy"]["kappa"] = json!(2.0)), &["ck.json", "different energy than this script builds"]),
+        Case::resume("ck_other_energy", ck_with(|c| c["energy"]["kappa"] = json!(2.0)), &["ck.json", "different energy than this script builds: energy.kappa: 2.0 in the checkpoint, 1.0 now"]),
+        Case::resume("ck_other_energy_term", ck_with(|c| c["energy"]["tension"] = json!(0.5)), &["ck.json", "different energy than this script builds: energy.tension: 0.5 in the checkpoint, absent now"]),
+        // The `resume(mesh, energy, path)` script function reads a single updater's checkpoint.
+        Case::script("resume_fn_other_energy", "let m = icosphere(1, icosphere_radius(1, 1.1));\nlet mc = resume(m, helfrich(#{ kappa: 1.0 }), \"{in}/state.json\");\n", &["case.rhai:2:", "state.json: the checkpoint was written with a different energy than this script builds: kappa: 2.0 in the checkpoint, 1.0 now"]).input("state.json", state_with(|c| c["energy"]["kappa"] = json!(2.0))),
+        Case::script("resume_fn_extra_term", "let m = icosphere(1, icosphere_radius(1, 1.1));\nlet mc = resume(m, helfrich(#{ kappa: 1.0 }) + tension(#{ sigma: 0.5 }), \"{in}/state.json\");\n", &["case.rhai:2:", "different energy than this script builds: tension: absent in the checkpoint, 0.5 now"]).input("state.json", state_with(|_| ())),
         Case::resume("ck_boundary_mismatch", ck_with(|c| c["boundary"] = json!("Frame")), &["ck.json", "checkpoint says the surface is Frame"]),
         Case::resume("ck_broken_egg", ck_with(|c| {
             c["egg"]["3"]["nn_ids"].as_array_mut().unwrap().pop();
@@ -564,6 +591,7 @@ fn catalogue() -> Vec<Case> {
         Case::cli("check_missing_path", &["check", "{in}/nope_dir", "--out", "{out}"], &["nope_dir does not exist"]),
         Case::cli("check_nothing_to_run", &["check", "{in}", "--out", "{out}"], &["no check scripts found", "holds no .rhai files"]).code(1),
         Case::cli("render_unknown_view", &["render", "{in}/e.json", "--view", "bogus", "--out", "{out}"], &["unknown view 'bogus'", "oblique", "-x", "1,0.5,0.2"]).input("e.json", bytes(&egg())),
+        Case::cli("run_out_is_a_file", &["run", "{script}", "--out", "{in}/afile"], &["--out", "afile names a file, but --out must be a directory"]).input("afile", b"x".to_vec()),
         Case::cli("render_out_is_a_file", &["render", "{in}/e.json", "--out", "{in}/e.json"], &["is a file", "--out names the output directory"]).input("e.json", bytes(&egg())),
         Case::cli("render_broken_ring_order", &["render", "{in}/e.json", "--out", "{out}"], &["is not seen with the same orientation", "--repair"]).input("e.json", egg_with(|e| ring(e, "5").swap(0, 1))).code(SCRIPT_ERROR),
         Case::script("max_operations", "let x = 0;\nwhile true { x += 1; }\n", &["case.rhai:2:", "more than 1000 operations", "--max-operations 10000", "--max-operations 0"]).args(&["--max-operations", "1000"]),
@@ -598,13 +626,22 @@ fn files_below(dir: &Path) -> Vec<String> {
     out
 }
 
+/// A fresh directory for one case, `flippy-bad-input-{pid}-{name}` directly
+/// under the system's temporary directory. The cases run in parallel, so no
+/// two of them share a directory that either removes: a shared parent that
+/// the last finishing case removed could vanish between another case's
+/// creating it and creating its own directory inside it (a flaky
+/// `No such file or directory` in a full run).
 fn case_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir()
-        .join(format!("flippy-bad-input-{}", std::process::id()))
-        .join(name);
+    let d = std::env::temp_dir().join(format!("flippy-bad-input-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(d.join("in")).unwrap();
     d
+}
+
+/// Remove a passed case's directory, and nothing else.
+fn finish_case(dir: &Path) {
+    let _ = std::fs::remove_dir_all(dir);
 }
 
 /// Run one case; `Err` describes how it misbehaved.
@@ -662,9 +699,7 @@ fn run_case(c: &Case) -> Result<(), String> {
         problems.push(format!("left temporary files: {tmp:?}"));
     }
     if problems.is_empty() {
-        let _ = std::fs::remove_dir_all(&dir);
-        // The shared parent goes with the last case (fails while others remain).
-        let _ = std::fs::remove_dir(dir.parent().unwrap());
+        finish_case(&dir);
         Ok(())
     } else {
         Err(format!(
@@ -673,6 +708,26 @@ fn run_case(c: &Case) -> Result<(), String> {
             problems.join("; ")
         ))
     }
+}
+
+/// Finishing a case removes its own directory and nothing above it, even
+/// when it is the only case at that moment: the cases run on several
+/// threads, and a parent removed by the last finishing case made a case that
+/// was creating its directory inside it fail with "No such file or
+/// directory". Another case's directory is untouched.
+#[test]
+fn a_finishing_case_leaves_the_others_alone() {
+    let a = case_dir("isolation_a");
+    finish_case(&a);
+    assert!(!a.exists(), "the finished case's directory is removed");
+    assert!(
+        a.parent().unwrap().is_dir(),
+        "the directory holding a case's directory outlives the case"
+    );
+    let (b, c) = (case_dir("isolation_b"), case_dir("isolation_c"));
+    finish_case(&b);
+    assert!(c.join("in").is_dir(), "the other case's directory stays");
+    finish_case(&c);
 }
 
 #[test]
@@ -770,7 +825,7 @@ fn run_case_in_process(c: &Case) -> Option<Result<(), String>> {
         problems.push(format!("left files in the output directory: {extra:?}"));
     }
     Some(if problems.is_empty() {
-        let _ = std::fs::remove_dir_all(&dir);
+        finish_case(&dir);
         Ok(())
     } else {
         Err(format!(
@@ -903,8 +958,9 @@ fn library_readers_return_errors() {
     }
 }
 
-/// A node moved absurdly far away (legal: the position is finite) gives at
-/// most an error, never a panic, when an updater is made and run.
+/// A node moved absurdly far away gives at most an error, never a panic,
+/// when an updater is made and run; a coordinate whose square overflows
+/// (1e300) is refused where it is set, with exit 1, never run with exit 0.
 #[test]
 fn a_node_far_away_does_not_panic() {
     let dir = case_dir("far_node");
@@ -940,6 +996,13 @@ fn a_node_far_away_does_not_panic() {
             "node 0 at {p}: exit {:?}\n{stderr}",
             r.status.code()
         );
+        if p.contains("1e300") {
+            assert_eq!(r.status.code(), Some(1), "node 0 at {p} was accepted");
+            assert!(
+                stderr.contains("set_position: node 0:") && stderr.contains("is beyond ±1e50"),
+                "node 0 at {p}: {stderr}"
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -700,3 +700,88 @@ save_csv("box.csv", ["lx", "ly", "accepted"], [[b[0], b[1], mc.stats.boxes.accep
         );
     }
 }
+
+/// A script that makes a new updater per stage (as `scripts/annealing.rhai`
+/// does) keeps every periodic checkpoint: `{sweep}` is the run's total
+/// sweep count, so stage 2's checkpoints do not overwrite stage 1's (each
+/// updater's own count restarts at 0), the highest-numbered file is the
+/// newest, and each resumes to the uninterrupted run's outputs.
+#[test]
+fn stages_with_their_own_updaters_keep_every_checkpoint() {
+    const STAGES: &str = r#"
+let mesh = icosphere(2, icosphere_radius(2, 1.2));
+let V0 = mesh.volume;
+let mc = ();
+for stage in 1..=3 {
+    let e = helfrich(#{ kappa: 5.0 }) + volume_constraint(#{ k: 100.0, target: V0 * (1.0 - 0.05 * stage) });
+    mc = metropolis(mesh, e, #{ l_min: 1.0, l_max: 1.7, seed: 20 + stage });
+    mc.sweep(100);
+    print(`stage ${stage}: E ${mc.energy}`);
+}
+save_egg(mesh, "final.json");
+save_trace(mc, "trace.csv");
+"#;
+    let d = tmp("stages");
+    let s = script_with(&d, STAGES);
+    let full = d.join("full");
+    let reference = run(
+        &s,
+        &full,
+        &[
+            "--checkpoint-every",
+            "50",
+            "--checkpoint",
+            "ck_{sweep}.json",
+        ],
+    );
+    assert!(
+        reference.status.success(),
+        "{}",
+        String::from_utf8_lossy(&reference.stderr)
+    );
+    let mut names: Vec<String> = std::fs::read_dir(&full)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("ck_"))
+        .collect();
+    names.sort_by_key(|n| n[3..n.len() - 5].parse::<u64>().unwrap());
+    assert_eq!(
+        names,
+        [
+            "ck_50.json",
+            "ck_100.json",
+            "ck_150.json",
+            "ck_200.json",
+            "ck_250.json",
+            "ck_300.json"
+        ],
+        "one checkpoint per 50 sweeps of the run"
+    );
+    // Each file is the run at that point: its updater count grows with the number.
+    for (k, n) in names.iter().enumerate() {
+        let ck = RunCheckpoint::load(&full.join(n)).unwrap();
+        assert_eq!(
+            ck.updaters.len(),
+            k / 2 + 1,
+            "{n} holds the run in stage {}",
+            k / 2 + 1
+        );
+    }
+    for n in [50, 150, 250] {
+        let out = d.join(format!("from_{n}"));
+        let r = run(
+            &s,
+            &out,
+            &[
+                "--resume",
+                full.join(format!("ck_{n}.json")).to_str().unwrap(),
+            ],
+        );
+        assert!(
+            r.status.success(),
+            "{n}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert_same_files(&full, &out, &["final.json", "trace.csv", "ck_300.json"]);
+    }
+}

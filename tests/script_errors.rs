@@ -257,8 +257,8 @@ fn analysis_and_helpers_refuse_unusable_data() {
         ("axisymmetric_bad_v", "", "axisymmetric_reference(1.5, \"prolate\")", &["axisymmetric_reference:", "1.5"]),
         ("assert_plain", "", "assert(1 > 2)", &["assertion failed"]),
         ("assert_message", "", "assert(1 > 2, \"one exceeds two\")", &["assertion failed: one exceeds two"]),
-        ("assert_near_plain", "", "assert_near(1.0, 1.5, 0.1)", &["assertion failed: |1 − 1.5| = 5.000000e-1 > tolerance 0.1"]),
-        ("assert_near_message", "", "assert_near(2, 3, 0, \"area\")", &["assertion failed: area: |2 − 3| = 1.000000e0 > tolerance 0"]),
+        ("assert_near_plain", "", "assert_near(1.0, 1.5, 0.1)", &["assertion failed: |1e0 − 1.5e0| = 5e-1 > tolerance 1e-1"]),
+        ("assert_near_message", "", "assert_near(2, 3, 0, \"area\")", &["assertion failed: area: |2e0 − 3e0| = 1e0 > tolerance 0e0"]),
         ("assert_near_string", "", "assert_near(1.0, \"b\", 0.1)", &["assert_near: b must be a number, got string"]),
         ("dot_short", "", "dot([1.0, 2.0], [1.0, 2.0, 3.0])", &["dot: a must be an array of 3 numbers"]),
         ("cross_string", "", "cross([1.0, 2.0, 3.0], [1.0, \"y\", 3.0])", &["cross: b must be a number, got string"]),
@@ -352,8 +352,14 @@ fn updater_functions_refuse_impossible_requests() {
         (
             "checkpoint_onto_directory",
             MC,
-            "mc.checkpoint(\"\")",
+            "mc.checkpoint(\".\")",
             &["cannot write"],
+        ),
+        (
+            "checkpoint_to_an_empty_name",
+            MC,
+            "mc.checkpoint(\"\")",
+            &["checkpoint: the file name is empty"],
         ),
     ]);
 }

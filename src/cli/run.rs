@@ -229,6 +229,13 @@ pub fn run(args: RunArgs) -> i32 {
             return 2;
         }
     };
+    if opts.out_dir.exists() && !opts.out_dir.is_dir() {
+        eprintln!(
+            "error: --out {} names a file, but --out must be a directory (the run writes its outputs inside it); give a directory's name",
+            opts.out_dir.display()
+        );
+        return 2;
+    }
     if let Err(e) = std::fs::create_dir_all(&opts.out_dir) {
         eprintln!(
             "error: cannot create output directory {}: {e}",
@@ -271,7 +278,8 @@ pub fn run(args: RunArgs) -> i32 {
                 Ok(st) => st.updater.sweeps(),
                 Err(_) => return code,
             };
-            let path = host.ctx.checkpoint_path(n);
+            let total = host.ctx.run.borrow().total_sweeps();
+            let path = host.ctx.checkpoint_path(total);
             match write_run_checkpoint(&host.ctx, &mc, &path) {
                 Ok(()) => {
                     let mut cmd = format!(

@@ -442,10 +442,19 @@ pub fn json_differences(
                 json_differences(&join(&i.to_string()), p, q, out);
             }
         }
-        _ if a != b => out.push(format!(
-            "{}: {a} in the checkpoint, {b} now",
-            if path.is_empty() { "(value)" } else { path }
-        )),
+        _ if a != b => {
+            // A term or option one side lacks is serialized as null.
+            let say = |v: &Value| match v {
+                Value::Null => "absent".to_string(),
+                v => v.to_string(),
+            };
+            out.push(format!(
+                "{}: {} in the checkpoint, {} now",
+                if path.is_empty() { "(value)" } else { path },
+                say(a),
+                say(b)
+            ))
+        }
         _ => {}
     }
 }

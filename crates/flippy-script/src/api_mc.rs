@@ -123,6 +123,7 @@ fn new_state(
     params: McParams,
 ) -> SResult<McState> {
     let m = mesh.read()?;
+    super::api_mesh::positions_in_range("metropolis", m.mesh().positions())?;
     if params.hard_core {
         if let Some((i, j, d)) = first_overlap(m.mesh(), params.l_min) {
             return err(format!(
@@ -314,6 +315,25 @@ fn log_change(ctx: &Ctx, mc: &McHandle, name: &str, value: f64) -> SResult<()> {
     lift(ctx.run.borrow_mut().changed(mc, name, value, sweep))
 }
 
+/// Each energy term and parameter that differs between a checkpoint's
+/// energy and the script's, as `term.parameter: value in the checkpoint,
+/// value now` (mobile particles' centres are state, not a difference).
+pub(crate) fn energy_differences(
+    saved: &crate::energy::Energy,
+    now: &crate::energy::Energy,
+) -> Vec<String> {
+    let json = |e: &crate::energy::Energy| {
+        let mut e = e.clone();
+        for q in e.particles.iter_mut().filter(|q| q.mobile()) {
+            q.center = [0.0; 3];
+        }
+        serde_json::to_value(e).unwrap_or_default()
+    };
+    let mut out = Vec::new();
+    crate::io::checkpoint::json_differences("", &json(saved), &json(now), &mut out);
+    out
+}
+
 /// Replace `mesh`'s membrane with the checkpoint's and restore the updater.
 fn resume_into(
     ctx_rhai: &NativeCallContext,
@@ -327,10 +347,9 @@ fn resume_into(
     // centres are state and come from the checkpoint.
     if !ck.energy.same_up_to_particle_centers(&energy.native) {
         return err(format!(
-            "{}: the checkpoint was written with a different energy than this script builds ({:?} vs {:?})",
+            "{}: the checkpoint was written with a different energy than this script builds: {}",
             path.display(),
-            ck.energy,
-            energy.native
+            energy_differences(&ck.energy, &energy.native).join("; ")
         ));
     }
     let saved_user = ck
@@ -513,7 +532,8 @@ fn after_sweep(ctx: &Ctx, mc: &McHandle) -> SResult<()> {
     let n = mc.read()?.updater.sweeps();
     ctx.run.borrow_mut().swept(mc, n);
     if ctx.opts.checkpoint_every > 0 && n.is_multiple_of(ctx.opts.checkpoint_every) {
-        lift(write_run_checkpoint(ctx, mc, &ctx.checkpoint_path(n)))?;
+        let total = ctx.run.borrow().total_sweeps();
+        lift(write_run_checkpoint(ctx, mc, &ctx.checkpoint_path(total)))?;
     }
     if let Some(signal) = take_stop() {
         return Err(Stopped {

@@ -35,6 +35,20 @@ fn node_index(m: &Membrane, i: INT) -> SResult<usize> {
     Ok(i as usize)
 }
 
+/// Refuse positions with a coordinate beyond ±[`mesh::MAX_COORDINATE`],
+/// naming the first such node (`what` is the function refusing them).
+pub(crate) fn positions_in_range<'a>(
+    what: &str,
+    pos: impl IntoIterator<Item = &'a Vec3>,
+) -> SResult<()> {
+    for (i, p) in pos.into_iter().enumerate() {
+        if let Err(m) = mesh::check_position([p.x, p.y, p.z]) {
+            return err(format!("{what}: node {i}: {m}"));
+        }
+    }
+    Ok(())
+}
+
 fn boundary_name(b: Boundary) -> &'static str {
     match b {
         Boundary::Closed => "closed",
@@ -168,7 +182,15 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             if s.iter().any(|c| *c <= 0.0) {
                 return err("scale: factors must be > 0");
             }
-            m.write()?.scale(s);
+            let mut mb = m.write()?;
+            let scaled: Vec<Vec3> = mb
+                .mesh()
+                .positions()
+                .iter()
+                .map(|p| p.component_mul(&s))
+                .collect();
+            positions_in_range("scale", &scaled)?;
+            mb.scale(s);
             Ok(())
         },
     );
@@ -177,7 +199,10 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
         if s <= 0.0 {
             return err("scale: factor must be > 0");
         }
-        m.write()?.scale(Vec3::new(s, s, s));
+        let mut mb = m.write()?;
+        let scaled: Vec<Vec3> = mb.mesh().positions().iter().map(|p| p * s).collect();
+        positions_in_range("scale", &scaled)?;
+        mb.scale(Vec3::new(s, s, s));
         Ok(())
     });
     engine.register_fn(
@@ -190,6 +215,7 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             );
             let mut mb = m.write()?;
             let pos: Vec<Vec3> = mb.mesh().positions().iter().map(|p| p + d).collect();
+            positions_in_range("translate", &pos)?;
             mb.set_positions(pos);
             Ok(())
         },
@@ -215,6 +241,9 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             let mut mb = m.write()?;
             let i = node_index(&mb, i)?;
             let v = super::convert::vec3(&Dynamic::from_array(p), "set_position: position")?;
+            if let Err(m) = mesh::check_position(v) {
+                return err(format!("set_position: node {i}: {m}"));
+            }
             mb.set_position(i, Vec3::from(v));
             Ok(())
         },

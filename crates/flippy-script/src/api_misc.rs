@@ -58,8 +58,10 @@ fn assert_near(a: &Dynamic, b: &Dynamic, tol: &Dynamic, msg: Option<&str>) -> SR
         return Ok(());
     }
     let what = msg.map(|m| format!("{m}: ")).unwrap_or_default();
+    // One format for all four numbers (shortest round-trip, scientific), so
+    // the difference and the tolerance compare at a glance at any scale.
     err(format!(
-        "assertion failed: {what}|{a} − {b}| = {:.6e} > tolerance {tol}",
+        "assertion failed: {what}|{a:e} − {b:e}| = {:e} > tolerance {tol:e}",
         (a - b).abs()
     ))
 }

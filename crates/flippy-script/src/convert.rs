@@ -230,7 +230,7 @@ pub fn vec3(v: &Dynamic, what: &str) -> SResult<[f64; 3]> {
 }
 
 /// Two names are "similar" when one edit or a swap turns one into the other.
-fn similar(a: &str, b: &str) -> bool {
+pub(crate) fn similar(a: &str, b: &str) -> bool {
     let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
     let (n, m) = (a.len(), b.len());
     let mut d = vec![vec![0usize; m + 1]; n + 1];

@@ -279,6 +279,13 @@ impl Ctx {
     /// A path a script function `what` writes: resolved as
     /// [`Ctx::out_path`] does, then checked against the run's file policy.
     pub fn write_path(&self, what: &str, p: &str) -> convert::SResult<PathBuf> {
+        if p.trim().is_empty() {
+            // Joined to the output directory, "" would name the directory
+            // itself and fail later with an unhelpful "Not a directory".
+            return convert::err(format!(
+                "{what}: the file name is empty; give a path such as \"shape.json\""
+            ));
+        }
         let path = self.out_path(p);
         let o = &self.opts;
         o.fs.check(&o.out_dir, what, p, &path, sandbox::Access::Write)
@@ -298,6 +305,9 @@ impl Ctx {
 
     /// Where the checkpoint of sweep `n` goes: `--checkpoint` under the output
     /// directory, with `{sweep}` replaced by `n` (to keep a series of them).
+    /// A run passes its total sweep count ([`replay::RunLog::total_sweeps`]),
+    /// not one updater's, so that a script with an updater per stage does
+    /// not overwrite the previous stages' checkpoints.
     pub fn checkpoint_path(&self, n: u64) -> PathBuf {
         let p = self
             .opts
@@ -470,7 +480,112 @@ impl ScriptHost {
                 ),
             );
         }
-        describe_eval_error(name, source, e)
+        let text = describe_eval_error(name, source, e);
+        match self.unknown_property(&text) {
+            Some((rhai_words, ours)) => text.replacen(&rhai_words, &ours, 1),
+            None => text,
+        }
+    }
+
+    /// Rhai's "Unknown property 'p' - a getter is not registered for type
+    /// 'T'" or "No writable property 'p' - a setter is not registered for
+    /// type 'T' to handle 'U'" (found in `text`) and the same said in the
+    /// user's words: the value's kind as scripts call it (a `mesh`, also
+    /// inside a custom energy; a `node`, an `updater`, an `energy`), its
+    /// valid properties (the getters, or setters, the engine has for that
+    /// type) and a close match.
+    fn unknown_property(&self, text: &str) -> Option<(String, String)> {
+        let forms = [
+            (
+                "Unknown property '",
+                "' - a getter is not registered for type '",
+                "get$",
+            ),
+            (
+                "No writable property '",
+                "' - a setter is not registered for type '",
+                "set$",
+            ),
+        ];
+        let (head, mid, prefix, start) = forms
+            .iter()
+            .find_map(|&(h, m, p)| text.find(h).map(|k| (h, m, p, k)))?;
+        let rest = &text[start + head.len()..];
+        let (prop, rest) = rest.split_once(mid)?;
+        let (ty, tail) = rest.split_once('\'')?;
+        let mut rhai_words = format!("{head}{prop}{mid}{ty}'");
+        if prefix == "set$" {
+            // "… to handle 'i64'": the value's type is not the problem.
+            if let Some(handle) = tail
+                .strip_prefix(" to handle '")
+                .and_then(|t| t.split_once('\''))
+            {
+                rhai_words += &format!(" to handle '{}'", handle.0);
+            }
+        }
+        let kind = match ty {
+            "Mesh" | "MeshView" => "mesh",
+            "Node" => "node",
+            "Updater" => "updater",
+            "Energy" => "energy",
+            "HeightSpectrum" => "height spectrum",
+            other => other,
+        };
+        // Every getter (setter) of the same user-facing kind (a custom
+        // energy's mesh is a view type with the mesh's getters).
+        let mut props: Vec<String> = self
+            .engine
+            .gen_fn_signatures(false)
+            .iter()
+            .filter_map(|sig| {
+                let sig = sig.strip_prefix(prefix)?;
+                let (name, params) = sig.split_once('(')?;
+                let first = params.split([',', ')']).next()?;
+                let t = first
+                    .rsplit(':')
+                    .next()?
+                    .trim()
+                    .trim_start_matches("&mut ")
+                    .trim();
+                let same = t == ty || (kind == "mesh" && matches!(t, "Mesh" | "MeshView"));
+                same.then(|| name.to_string())
+            })
+            .collect();
+        props.sort();
+        props.dedup();
+        let a = article(kind);
+        let mut ours = if prefix == "get$" {
+            format!("{a} {kind} has no property `{prop}`")
+        } else {
+            format!("{a} {kind} has no property `{prop}` that a script can set")
+        };
+        let list = if prefix == "get$" {
+            "its properties are"
+        } else {
+            "the ones it can set are"
+        };
+        if props.is_empty() {
+            ours += &if prefix == "get$" {
+                format!(" ({a} {kind} has no properties)")
+            } else {
+                format!(" (no property of {a} {kind} can be set)")
+            };
+        } else {
+            if let Some(close) = props.iter().find(|p| convert::similar(prop, p)) {
+                ours += &format!(" (did you mean `{close}`?)");
+            }
+            ours += &format!("; {list}: {}", props.join(", "));
+        }
+        Some((rhai_words, ours))
+    }
+}
+
+/// "a" or "an" before a word.
+fn article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
     }
 }
 

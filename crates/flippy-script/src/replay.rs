@@ -316,6 +316,15 @@ impl RunLog {
         Ok(())
     }
 
+    /// Sweeps of the whole run so far: every updater's count added up
+    /// (virtual counts while replaying, so a resumed run agrees with the
+    /// uninterrupted one). It grows with every sweep of any updater, so
+    /// checkpoints named by it never overwrite an earlier point of the run,
+    /// also when a script makes a new updater per stage.
+    pub fn total_sweeps(&self) -> u64 {
+        self.entries.iter().map(|e| e.sweeps).sum()
+    }
+
     /// A sweep of `mc` completed for real.
     pub fn swept(&mut self, mc: &McHandle, sweeps: u64) {
         if let Some(k) = self.index_of(mc) {

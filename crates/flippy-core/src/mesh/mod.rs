@@ -18,7 +18,7 @@ pub use builders::{icosphere, icosphere_radius_for_bond, periodic_patch, planar_
 pub use flip::{FlipRecord, FlipTopology};
 pub(crate) use ring::Ring;
 pub(crate) use ring::{shift_in, shift_out};
-pub use validate::{rings_from_triangles, MAX_VALENCE};
+pub use validate::{check_position, rings_from_triangles, MAX_COORDINATE, MAX_VALENCE};
 
 use nalgebra::Vector3;
 use std::fmt;

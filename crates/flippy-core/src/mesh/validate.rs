@@ -3,6 +3,27 @@
 
 use super::{Boundary, Mesh, MeshError};
 
+/// The largest coordinate magnitude a node may have. The geometry forms
+/// products of up to six lengths (squared cross products of edge vectors,
+/// volumes, their squares in the constraints), and with |x| ≤ 1e50 a bond is
+/// below 4e50, so even its sixth power (≈ 4e303) stays finite. Far beyond
+/// any physical scene, a coordinate near 1e300 would make areas and
+/// curvatures inf or NaN while every input number is finite.
+pub const MAX_COORDINATE: f64 = 1e50;
+
+/// Refuse a position with a coordinate beyond ±[`MAX_COORDINATE`] (or not
+/// finite), saying which coordinate and why.
+pub fn check_position(p: [f64; 3]) -> Result<(), String> {
+    for (axis, c) in ["x", "y", "z"].iter().zip(p) {
+        if !(c.abs() <= MAX_COORDINATE) {
+            return Err(format!(
+                "position {p:?}: {axis} = {c:e} is beyond ±{MAX_COORDINATE:e}, where areas and curvatures overflow to inf/NaN"
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Ordered neighbour rings from oriented triangles. Returns the rings and a
 /// flag per node telling whether its ring is open (the node lies on the rim).
 /// Fails, naming the node, when the triangles do not form an oriented manifold
@@ -120,6 +141,8 @@ impl Mesh {
             if !self.pos[i].iter().all(|c| c.is_finite()) {
                 return Err(MeshError::at(i, "position is not finite"));
             }
+            check_position([self.pos[i].x, self.pos[i].y, self.pos[i].z])
+                .map_err(|m| MeshError::at(i, m))?;
             for (k, &j) in ring.iter().enumerate() {
                 let j = j as usize;
                 if j >= n {
