@@ -39,6 +39,11 @@ pub fn membrane_to_egg(m: &Membrane) -> Vec<EggNode> {
 /// ignored and recomputed). Nodes whose ring is an open fan make it a framed
 /// patch; `periodic` gives the box of a periodic patch.
 pub fn membrane_from_egg(egg: &Egg, periodic: Option<(f64, f64)>) -> Result<Membrane, String> {
+    // Named by the egg's key here; the mesh's own check would not know it.
+    // (The egg parser reads any finite double, so files round-trip exactly.)
+    for (i, n) in egg.nodes.iter().enumerate() {
+        crate::mesh::check_position(n.pos).map_err(|m| format!("node {i}, field `pos`: {m}"))?;
+    }
     let pos: Vec<Vec3> = egg.nodes.iter().map(|n| Vec3::from(n.pos)).collect();
     let rings: Vec<Vec<u32>> = egg.nodes.iter().map(|n| n.nn_ids.clone()).collect();
     // A ring is closed when its last and first neighbours form a triangle with

@@ -421,15 +421,7 @@ impl Cx<'_> {
             let val = &m.value;
             let fail = |b: Bad| self.error(b.kind, Some(id), Some(name), b.offset, b.message);
             match name {
-                "pos" => {
-                    node.pos = vec3(val)
-                        .and_then(|p| {
-                            crate::mesh::check_position(p)
-                                .map(|()| p)
-                                .map_err(|m| bad(val.offset, m))
-                        })
-                        .map_err(fail)?
-                }
+                "pos" => node.pos = vec3(val).map_err(fail)?,
                 "nn_ids" => node.nn_ids = id_list(val, id, n, "neighbour").map_err(fail)?,
                 "area" => node.area = Some(number(val).map_err(fail)?),
                 "volume" => node.volume = Some(number(val).map_err(fail)?),

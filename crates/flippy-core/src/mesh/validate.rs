@@ -15,7 +15,7 @@ pub const MAX_COORDINATE: f64 = 1e50;
 /// finite), saying which coordinate and why.
 pub fn check_position(p: [f64; 3]) -> Result<(), String> {
     for (axis, c) in ["x", "y", "z"].iter().zip(p) {
-        if !(c.abs() <= MAX_COORDINATE) {
+        if !c.is_finite() || c.abs() > MAX_COORDINATE {
             return Err(format!(
                 "position {p:?}: {axis} = {c:e} is beyond ±{MAX_COORDINATE:e}, where areas and curvatures overflow to inf/NaN"
             ));
