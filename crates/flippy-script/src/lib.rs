@@ -529,7 +529,8 @@ impl ScriptHost {
             "Updater" => "updater",
             "Energy" => "energy",
             "HeightSpectrum" => "height spectrum",
-            other => other,
+            // Rhai's own types (numbers, strings…): its words are clear.
+            _ => return None,
         };
         // Every getter (setter) of the same user-facing kind (a custom
         // energy's mesh is a view type with the mesh's getters).
