@@ -129,6 +129,25 @@ pub fn spheroid_bending_energy(a: f64, c: f64) -> f64 {
     )
 }
 
+/// Integrated mean curvature `M = ∮ H dA = ½∮(c₁ + c₂) dA` of the spheroid (`4πR` for a
+/// sphere of radius R), by quadrature with the principal curvatures of
+/// [`spheroid_bending_energy`].
+///
+/// # Panics
+/// If `a` or `c` is not positive and finite.
+pub fn spheroid_mean_curvature(a: f64, c: f64) -> f64 {
+    check_semi_axes(a, c);
+    integrate(
+        |theta| {
+            let s = meridian_speed(a, c, theta);
+            let two_h = a * c / (s * s * s) + c / (a * s);
+            PI * two_h * a * theta.sin() * s
+        },
+        0.0,
+        PI,
+    )
+}
+
 /// Surface area of the spheroid, by quadrature of `2π a sin θ S(θ)` over θ.
 ///
 /// # Panics
@@ -179,6 +198,23 @@ mod tests {
             let exact = 2.0 / (deg as f64 + 1.0);
             assert!((s - exact).abs() < 1e-13, "n = {n}: {s} vs {exact}");
         }
+    }
+
+    /// M of a sphere is 4πR; a needle (a → 0) tends to M = 2πc: the mean
+    /// curvature 1/(2r) of a thin rod of radius r times dA = 2πr dz is π dz,
+    /// over the length 2c (the tips add O(a²/c · ln)).
+    #[test]
+    fn mean_curvature_matches_limits() {
+        for r in [0.1, 1.0, 7.5] {
+            let m = spheroid_mean_curvature(r, r);
+            assert!((m - 4.0 * PI * r).abs() < 1e-12 * r, "R = {r}: M = {m}");
+        }
+        let m = spheroid_mean_curvature(1e-4, 1.0);
+        assert!(
+            (m / (2.0 * PI) - 1.0).abs() < 1e-3,
+            "needle: M/2πc = {}",
+            m / (2.0 * PI)
+        );
     }
 
     #[test]

@@ -5,7 +5,8 @@ use super::convert::{err, lift, node_list, vec3, Params, SResult};
 use super::handles::{EnergySpec, MeshHandle, UserSpec};
 use super::Ctx;
 use crate::energy::{
-    BendingScheme, Constraint, Elastic, Energy, External, LineTension, Particle, ParticleAxes,
+    Ade, AdeTarget, BendingScheme, Constraint, Elastic, Energy, External, Gaussian, LineTension,
+    Particle, ParticleAxes,
 };
 use crate::mc::UserEnergyForm;
 use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext};
@@ -162,6 +163,54 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             }))
         },
     );
+    engine.register_fn("ade", |m: Map| -> SResult<EnergySpec> {
+        let p = Params::new("ade", m, &["kappa", "alpha", "delta_a0", "m0", "area"])?;
+        let target = match (p.opt_f64("delta_a0")?, p.opt_f64("m0")?) {
+            (Some(d), None) => AdeTarget::DeltaA0(d),
+            (None, Some(m0)) => AdeTarget::M0(m0),
+            (Some(_), Some(_)) => return err("ade: give `delta_a0` or `m0`, not both"),
+            (None, None) => return err("ade: missing required parameter `delta_a0` (or `m0`)"),
+        };
+        let a = Ade {
+            kappa: p.non_negative("kappa", None)?,
+            alpha: p.non_negative("alpha", None)?,
+            target,
+            area: match p.opt_f64("area")? {
+                Some(_) => Some(p.positive("area", None)?),
+                None => None,
+            },
+        };
+        a.validate().or_else(err)?;
+        Ok(native(Energy {
+            ade: Some(a),
+            ..Energy::default()
+        }))
+    });
+    engine.register_fn(
+        "gaussian",
+        |mesh: MeshHandle, m: Map| -> SResult<EnergySpec> {
+            let p = Params::new("gaussian", m, &["kappa_g", "nodes", "kappa_g_other"])?;
+            let mb = mesh.read()?;
+            let nodes = match p.get("nodes") {
+                Some(v) => Some(node_list(v, "gaussian: `nodes`", mb.n_nodes())?),
+                None => None,
+            };
+            let other = match (&nodes, p.opt_f64("kappa_g_other")?) {
+                (Some(_), Some(k)) => k,
+                (Some(_), None) => {
+                    return err("gaussian: with `nodes`, give `kappa_g_other` (κ_G of the rest)")
+                }
+                (None, Some(_)) => return err("gaussian: `kappa_g_other` needs `nodes`"),
+                (None, None) => 0.0,
+            };
+            let g = Gaussian::new(mb.mesh(), p.f64("kappa_g")?, nodes.as_deref(), other)
+                .or_else(err)?;
+            Ok(native(Energy {
+                gaussian: Some(g),
+                ..Energy::default()
+            }))
+        },
+    );
     engine.register_fn("particle", |m: Map| -> SResult<EnergySpec> {
         let p = Params::new(
             "particle",
@@ -293,6 +342,30 @@ pub fn describe(e: &EnergySpec) -> String {
             l.tau(),
             l.nodes().len()
         ));
+    }
+    if let Some(a) = &n.ade {
+        let t = match a.target {
+            AdeTarget::DeltaA0(d) => format!("delta_a0 = {d}"),
+            AdeTarget::M0(m) => format!("m0 = {m}"),
+        };
+        let area = a
+            .area
+            .map_or("the area constraint's target".into(), |x| x.to_string());
+        parts.push(format!(
+            "ade(kappa = {}, alpha = {}, {t}, area = {area})",
+            a.kappa, a.alpha
+        ));
+    }
+    if let Some(g) = &n.gaussian {
+        parts.push(match g.nodes() {
+            None => format!("gaussian(kappa_g = {})", g.kappa_g()),
+            Some(v) => format!(
+                "gaussian(kappa_g = {} on {} nodes, kappa_g_other = {})",
+                g.kappa_g(),
+                v.len(),
+                g.kappa_g_other()
+            ),
+        });
     }
     for q in &n.particles {
         parts.push(format!(

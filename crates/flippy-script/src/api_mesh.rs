@@ -98,6 +98,17 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             engine.register_get("reduced_volume", |m: &mut $t| {
                 $get(m, |m: &Membrane| m.reduced_volume())
             });
+            engine.register_get("integrated_mean_curvature", |m: &mut $t| -> SResult<f64> {
+                $get(m, mean_curvature_of)?
+            });
+            engine.register_get("delta_a", |m: &mut $t| -> SResult<f64> {
+                $get(m, |m: &Membrane| -> SResult<f64> {
+                    Ok(crate::energy::reduced_area_difference(
+                        mean_curvature_of(m)?,
+                        m.area(),
+                    ))
+                })?
+            });
             engine.register_get("edges", |m: &mut $t| {
                 $get(m, |m: &Membrane| m.mesh().n_edges() as INT)
             });
@@ -110,6 +121,18 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
                 })?
             });
         };
+    }
+    /// M = ½ Σ l_e θ_e from scratch (every ring closed).
+    fn mean_curvature_of(m: &Membrane) -> SResult<f64> {
+        if !crate::geometry::mean_curvature::supports(m.mesh()) {
+            return err(
+                "integrated_mean_curvature: a framed patch's rim edges have one \
+                        triangle, so M is not defined; use a closed mesh or a periodic patch",
+            );
+        }
+        Ok(crate::geometry::mean_curvature::integrated_mean_curvature(
+            m.mesh(),
+        ))
     }
     // Both return a Result: the script's mesh can be in use by an updater
     // (see `MeshHandle::read`); a view never is.

@@ -4,13 +4,17 @@
 //!
 //! E = κ Σ ½A_i|K_i − c0_i n̂_i|² + K_A (A − A_t)²/A_t + K_V (V − V_t)²/V_t + σ A − ΔP V + Σ_i U(x_i)
 //!     + Σ_springs k/2 (l − l0)² − Σ_particles w Σ_{i in shell} A_i
+//!     + 2πᾱκ (M − M₀)²/A₀ (ADE) + Σ_i κ_G,i K_G,i (Gaussian)
 
+mod ade;
 pub mod adhesion;
 mod bending;
 mod elastic;
 mod external;
+mod gaussian;
 mod line;
 
+pub use ade::{reduced_area_difference, Ade, AdeTarget};
 pub use adhesion::{Contact, Particle, ParticleAxes};
 pub use bending::{
     bending_energy, kantor_nelson_continuum, local_bending, node_bending, BendingScheme,
@@ -18,6 +22,7 @@ pub use bending::{
 };
 pub use elastic::{Elastic, Spring};
 pub use external::External;
+pub use gaussian::Gaussian;
 pub use line::LineTension;
 
 use crate::geometry::{FlipPreview, Membrane, MovePreview, Totals};
@@ -93,6 +98,12 @@ pub struct Energy {
     /// Line tension of a membrane domain's boundary.
     #[serde(default)]
     pub line: Option<LineTension>,
+    /// Area-difference elasticity (its running M is the updater's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ade: Option<Ade>,
+    /// Gaussian rigidity per node set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gaussian: Option<Gaussian>,
 }
 
 impl Energy {
@@ -131,6 +142,12 @@ impl Energy {
             &mut self.line,
             other.line,
             "line tension (tag the whole domain in one call)",
+        )?;
+        merge(&mut self.ade, other.ade, "area-difference elasticity (ade)")?;
+        merge(
+            &mut self.gaussian,
+            other.gaussian,
+            "Gaussian rigidity (give both phases' κ_G in one call)",
         )?;
         self.external.extend(other.external);
         self.particles.extend(other.particles);
@@ -252,7 +269,36 @@ impl Energy {
     /// external potentials (springs, particle cores and adhesion).
     #[inline]
     pub fn has_local_terms(&self) -> bool {
-        self.elastic.is_some() || !self.particles.is_empty() || self.line.is_some()
+        self.elastic.is_some()
+            || !self.particles.is_empty()
+            || self.line.is_some()
+            || self.gaussian.is_some()
+    }
+
+    /// The ADE term with its reference area A₀ (its own, else the area
+    /// constraint's target); `None` without an ADE term or without an A₀
+    /// ([`Energy::validate`] refuses the latter).
+    #[inline]
+    pub fn ade_with_area(&self) -> Option<(&Ade, f64)> {
+        let a = self.ade.as_ref()?;
+        let a0 = a.area.or(self.area.map(|c| c.target))?;
+        Some((a, a0))
+    }
+
+    /// W_ADE of membrane `m` from scratch (0 without the term).
+    pub fn ade_energy(&self, m: &Membrane) -> f64 {
+        match self.ade_with_area() {
+            Some((a, a0)) => a.energy(
+                a0,
+                crate::geometry::mean_curvature::integrated_mean_curvature(m.mesh()),
+            ),
+            None => 0.0,
+        }
+    }
+
+    /// Gaussian energy Σ κ_G,i K_G,i of membrane `m` (0 without the term).
+    pub fn gaussian_energy(&self, m: &Membrane) -> f64 {
+        self.gaussian.as_ref().map_or(0.0, |g| g.energy(m.mesh()))
     }
 
     /// Position-only change when node `i` moves from `old` to `p`: the
@@ -268,18 +314,27 @@ impl Energy {
             Some(e) => e.move_delta(mesh, i, old, p),
             None => 0.0,
         };
-        match &self.line {
+        let line = match &self.line {
             Some(l) => springs + l.move_delta(mesh, i, p),
             None => springs,
+        };
+        match &self.gaussian {
+            Some(g) => line + g.move_delta(mesh, i, p),
+            None => line,
         }
     }
 
-    /// Position-only change of a flip of `t` (the line tension's; 0 without one).
+    /// Position-only change of a flip of `t` (line tension and Gaussian
+    /// rigidity; 0 without them).
     #[inline]
     pub fn flip_position_delta(&self, mesh: &Mesh, t: &FlipTopology) -> f64 {
-        match &self.line {
+        let line = match &self.line {
             Some(l) => l.flip_delta(mesh, t),
             None => 0.0,
+        };
+        match &self.gaussian {
+            Some(g) => line + g.flip_delta(mesh, t),
+            None => line,
         }
     }
 
@@ -351,6 +406,16 @@ impl Energy {
         if let Some(l) = &self.line {
             l.check_mesh(m.mesh())?;
         }
+        if let Some(g) = &self.gaussian {
+            g.check_mesh(m.mesh())?;
+        }
+        if self.ade.is_some() && m.mesh().boundary() != crate::mesh::Boundary::Closed {
+            return Err(
+                "ade: area-difference elasticity needs a closed mesh (a vesicle); \
+                 this one is a patch"
+                    .into(),
+            );
+        }
         let mesh = m.mesh();
         for (k, q) in self.particles.iter().enumerate() {
             let c = Vec3::from(q.center);
@@ -394,7 +459,13 @@ impl Energy {
             }
         }
         if self.has_local_terms() {
-            e += self.spring_energy(m) + self.adhesion_energy(m) + self.line_energy(m);
+            e += self.spring_energy(m)
+                + self.adhesion_energy(m)
+                + self.line_energy(m)
+                + self.gaussian_energy(m);
+        }
+        if self.ade.is_some() {
+            e += self.ade_energy(m);
         }
         e
     }
@@ -476,6 +547,17 @@ impl Energy {
         }
         if let Some(l) = &self.line {
             l.validate()?;
+        }
+        if let Some(a) = &self.ade {
+            a.validate()?;
+            if self.ade_with_area().is_none() {
+                return Err("ade: no reference area A₀: give `area`, or add an \
+                            area_constraint (its target is then A₀)"
+                    .into());
+            }
+        }
+        if let Some(g) = &self.gaussian {
+            g.validate()?;
         }
         for q in &self.particles {
             q.validate()?;

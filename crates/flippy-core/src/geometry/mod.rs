@@ -11,6 +11,7 @@
 pub mod intersect;
 mod lanes;
 mod light;
+pub mod mean_curvature;
 mod membrane;
 mod node;
 mod slab;

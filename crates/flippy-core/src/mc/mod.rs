@@ -20,6 +20,7 @@ pub use relax::{relax, RelaxOptions, RelaxReport};
 pub use stats::{KindStats, Stats};
 
 use crate::energy::{local_bending, Energy};
+use crate::geometry::mean_curvature;
 use crate::geometry::{FlipPreview, Membrane, MovePreview, MoveUndo};
 use crate::mesh::{FlipTopology, Mesh, Vec3};
 use crate::spatial::CellList;
@@ -69,6 +70,21 @@ pub struct Updater {
     touched: Vec<usize>,
     minimal_geometry: bool,
     strict: strict::Strict,
+    ade: AdeTrack,
+}
+
+/// The updater's running integrated mean curvature for the ADE term, in the
+/// fixed point of [`mean_curvature`]: exact, so it always equals the
+/// from-scratch sum of the current mesh (a resumed run recomputes the same
+/// bits; nothing is checkpointed). Touched only when the energy has ADE.
+#[derive(Debug, Clone, Copy, Default)]
+struct AdeTrack {
+    /// Membrane generation at which `q` was last known to be current.
+    token: Option<u64>,
+    /// M in fixed point.
+    q: mean_curvature::FixedM,
+    /// ΔM of the attempt in progress (added if it is accepted).
+    pending: Option<mean_curvature::FixedM>,
 }
 
 /// The serializable state of an updater (for checkpoints).
@@ -138,6 +154,7 @@ impl Updater {
             touched: Vec::with_capacity(32),
             minimal_geometry: true,
             strict: strict::Strict::default(),
+            ade: AdeTrack::default(),
         };
         u.sync(m);
         Ok(u)
@@ -382,6 +399,7 @@ impl Updater {
         u: &mut UserRef,
     ) -> Result<Outcome, String> {
         let out = self.try_move_inner(m, i, d, u)?;
+        self.ade_settle(m, out);
         self.stats.moves.record(out);
         Ok(out)
     }
@@ -416,6 +434,11 @@ impl Updater {
                 return Ok(Outcome::Wall);
             }
             de_ext += d;
+        }
+        if self.energy.ade.is_some() {
+            de_ext += self.ade_delta(m, |mesh| {
+                mean_curvature::move_delta_fixed(mesh, i, &mesh.wrap(p))
+            });
         }
         if self.light(u) {
             let p = m.mesh().wrap(p);
@@ -666,9 +689,68 @@ impl Updater {
         Ok(t)
     }
 
+    /// [`Updater::try_flip_inner`], then the ADE bookkeeping of its outcome.
+    fn try_flip(
+        &mut self,
+        m: &mut Membrane,
+        i: usize,
+        j: usize,
+        mode: FlipMode,
+        u: &mut UserRef,
+    ) -> Result<(Outcome, Option<FlipTopology>), String> {
+        let r = self.try_flip_inner(m, i, j, mode, u)?;
+        self.ade_settle(m, r.0);
+        Ok(r)
+    }
+
+    /// The ADE change of an attempt whose fixed-point ΔM `dq` computes
+    /// (brings the running M up to date first if the membrane changed
+    /// outside the updater's moves and flips); remembered until
+    /// [`Updater::ade_settle`].
+    fn ade_delta(&mut self, m: &Membrane, dq: impl FnOnce(&Mesh) -> i64) -> f64 {
+        let Some((a, a0)) = self.energy.ade_with_area() else {
+            return 0.0;
+        };
+        let a = *a;
+        if self.ade.token != Some(m.generation()) {
+            self.ade.q = mean_curvature::total_fixed(m.mesh());
+            self.ade.token = Some(m.generation());
+        }
+        let dq = dq(m.mesh());
+        self.ade.pending = Some(dq);
+        a.delta(
+            a0,
+            mean_curvature::fixed_to_m(self.ade.q),
+            mean_curvature::fixed_to_m(dq),
+        )
+    }
+
+    /// After an attempt whose ΔM was computed: add it if accepted, and mark
+    /// the running M current for the membrane as it is now (a rejection
+    /// leaves the mesh as it was, though its generation may have moved on).
+    #[inline]
+    fn ade_settle(&mut self, m: &Membrane, out: Outcome) {
+        if let Some(dq) = self.ade.pending.take() {
+            if out == Outcome::Accepted {
+                self.ade.q += dq;
+            }
+            self.ade.token = Some(m.generation());
+        }
+    }
+
+    /// The running integrated mean curvature M the ADE term reads (from
+    /// scratch when no attempt has kept it yet).
+    pub fn ade_mean_curvature(&self, m: &Membrane) -> f64 {
+        if self.ade.token == Some(m.generation()) {
+            mean_curvature::fixed_to_m(self.ade.q)
+        } else {
+            mean_curvature::integrated_mean_curvature(m.mesh())
+        }
+    }
+
     /// Attempt to flip edge i–j with Hastings factor `hastings` (1 when the
     /// proposal is symmetric).
-    fn try_flip(
+    fn try_flip_inner(
         &mut self,
         m: &mut Membrane,
         i: usize,
@@ -693,7 +775,10 @@ impl Updater {
             1.0
         };
         // Position-only terms of the flip (line tension), the same in every path.
-        let de_local = self.energy.flip_position_delta(m.mesh(), &t);
+        let mut de_local = self.energy.flip_position_delta(m.mesh(), &t);
+        if self.energy.ade.is_some() {
+            de_local += self.ade_delta(m, |mesh| mean_curvature::flip_delta_fixed(mesh, &t));
+        }
         if self.light(u) {
             let d = m.light_flip_delta(t);
             if !self.metropolis(
