@@ -192,13 +192,15 @@ fn ade_runs_keep_m_exact_and_move_delta_a() {
 fn ade_delta_e_equals_the_change_of_the_total() {
     let mut m = vesicle(3);
     // Only the ADE term, stiff, so that its ΔE decides every move.
-    let mut e = Energy::default();
-    e.ade = Some(Ade {
-        kappa: 50.0,
-        alpha: 3.0,
-        target: AdeTarget::M0(0.9 * integrated_mean_curvature(m.mesh())),
-        area: Some(m.area()),
-    });
+    let e = Energy {
+        ade: Some(Ade {
+            kappa: 50.0,
+            alpha: 3.0,
+            target: AdeTarget::M0(0.9 * integrated_mean_curvature(m.mesh())),
+            area: Some(m.area()),
+        }),
+        ..Energy::default()
+    };
     let mut mc = Updater::new(
         &m,
         e.clone(),
