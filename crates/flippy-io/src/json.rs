@@ -1,13 +1,17 @@
 //! A small strict JSON reader (RFC 8259) that keeps what the egg loader needs and
 //! `serde_json::Value` throws away.
 //!
-//! Why not `serde_json::from_str`: without its `float_roundtrip` feature serde_json
-//! parses roughly one shortest-representation double in twelve one ulp off, which
-//! would break bit-exact egg and checkpoint round trips; and its `Value` keeps
-//! neither duplicate keys nor where a value was in the text. This reader stores
-//! numbers as their raw text (converted with the correctly rounded
+//! Why not `serde_json`: its `Value` keeps neither duplicate keys nor where a
+//! value was in the text, and serde_json reports a line and column only for its
+//! own syntax errors. The egg loader's errors are mostly found after parsing (a
+//! wrong type, a missing or duplicate key, an index out of range, a bad mesh),
+//! and each of them names the line and column of the offending value; with
+//! serde_json those messages would lose their position. (Float precision is not
+//! the reason: the workspace enables serde_json's `float_roundtrip`, so it would
+//! read shortest-representation doubles exactly too.) This reader stores numbers
+//! as their raw text (converted with the correctly rounded
 //! [`str::parse::<f64>`]), keeps object members in file order including
-//! duplicates, and records the byte offset of every value so that later semantic
+//! duplicates, and records the byte offset of every value so that those later
 //! errors can cite a line and column. Writing JSON is left to serde_json, whose
 //! shortest round-trip float output this reader reads back exactly.
 
