@@ -13,9 +13,3 @@ pub mod spheroid;
 pub mod stats;
 #[cfg(test)]
 mod test_rng;
-
-// The modules were written as parts of one crate (`crate::mesh::…`,
-// `crate::analysis::…`); these private aliases keep those paths valid.
-#[cfg(test)]
-use crate as analysis;
-use flippy_core::{geometry, mesh};

@@ -1,8 +1,8 @@
 //! Shape descriptors of a membrane: centroid, principal axes of the node
 //! cloud (area-weighted gyration tensor), asphericity.
 
-use crate::geometry::Membrane;
-use crate::mesh::Vec3;
+use flippy_core::geometry::Membrane;
+use flippy_core::mesh::Vec3;
 use nalgebra::{Matrix3, SymmetricEigen};
 
 /// Principal axes of the area-weighted gyration tensor.

@@ -451,7 +451,7 @@ pub fn detect_equilibration(x: &[f64], n_candidates: usize) -> Equilibration {
 mod tests {
     use super::*;
 
-    use crate::analysis::test_rng::TestRng;
+    use crate::test_rng::TestRng;
 
     /// Deterministic standard normals, both of each Box–Muller pair.
     struct Gauss {

@@ -7,7 +7,7 @@
 //! * prolate (c/a = 2) and oblate (c/a = 0.5) spheroids: the icosphere scaled along z, as
 //!   in `tests/spheroid.rs`, against 1-D quadrature ([`spheroid_bending_energy`]);
 //! * the deflated vesicle at reduced volume v = 0.6, relaxed at kT = 0 with area and volume
-//!   constraints ([`relax()`], stopping rule in [`mod@crate::mc::relax`]), against the oblate
+//!   constraints ([`relax()`], stopping rule in [`mod@flippy_core::mc::relax`]), against the oblate
 //!   (discocyte) axisymmetric minimum ([`axisymmetric_reference`], e ≈ 1.95568 in units of
 //!   8πκ). The constraints meet v only to about 1e-4, so the error is taken against the
 //!   reference at the achieved v; the CSV also gives it against v = 0.6 exactly.
@@ -23,13 +23,15 @@
 //! Linux reports it (so a shared, overloaded machine does not inflate the cost), else the
 //! wall clock; the markdown says which.
 
-use crate::analysis::axisymmetric::{axisymmetric_reference, Branch};
-use crate::analysis::spheroid::spheroid_bending_energy;
-use crate::energy::{bending_energy, kantor_nelson_continuum, BendingScheme, Constraint, Energy};
-use crate::geometry::Membrane;
-use crate::io::render::{LogLogPlot, Marker, XySeries};
-use crate::mc::{relax, McParams, RelaxOptions, Updater};
-use crate::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
+use flippy_analysis::axisymmetric::{axisymmetric_reference, Branch};
+use flippy_analysis::spheroid::spheroid_bending_energy;
+use flippy_core::energy::{
+    bending_energy, kantor_nelson_continuum, BendingScheme, Constraint, Energy,
+};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{relax, McParams, RelaxOptions, Updater};
+use flippy_core::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
+use flippy_plot::render::{LogLogPlot, Marker, XySeries};
 use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -388,7 +390,7 @@ fn measure(
     scheme: BendingScheme,
     case: Case,
     n: usize,
-    reference: Option<&crate::analysis::axisymmetric::AxisymmetricShape>,
+    reference: Option<&flippy_analysis::axisymmetric::AxisymmetricShape>,
     starts: &mut HashMap<usize, Membrane>,
 ) -> Result<Row, String> {
     let e8 = 8.0 * PI;
@@ -478,7 +480,7 @@ fn measure(
 }
 
 fn write_file(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    crate::io::atomic::write_atomic(path, bytes)
+    flippy_io::atomic::write_atomic(path, bytes)
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 

@@ -5,10 +5,10 @@
 //! tests run it as is; the stability suite's long run takes its membrane and
 //! energy at unit bonds.
 
-use crate::energy::{Constraint, Energy};
-use crate::geometry::Membrane;
-use crate::mc::{BondRule, FlipMode, McParams, MoveShape};
-use crate::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
+use flippy_core::energy::{Constraint, Energy};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{BondRule, FlipMode, McParams, MoveShape};
+use flippy_core::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
 use std::f64::consts::PI;
 
 /// The paper's biconcave demo scene: membrane, energy and updater parameters.

@@ -9,18 +9,3 @@ pub mod demo;
 pub mod planar_run;
 pub mod quenched;
 pub mod stability;
-
-// The modules were written as parts of one crate (`crate::mesh::…`,
-// `crate::analysis::…`); these private aliases keep those paths valid.
-use flippy_analysis::{spectrum, stats};
-use flippy_core::{energy, geometry, mc, mesh};
-
-mod io {
-    pub use flippy_io::*;
-    pub use flippy_plot::render;
-}
-
-mod analysis {
-    pub use crate::{demo, planar_run};
-    pub use flippy_analysis::*;
-}

@@ -11,14 +11,14 @@
 
 use std::time::Instant;
 
-use super::spectrum::{
+use flippy_analysis::spectrum::{
     fit_kappa_sigma, mean_lattice_spacing, planar_height_spectrum, Fit, Mode, RadialBin, Wavenumber,
 };
-use super::stats::{autocorrelation_time, block_average, SOKAL_WINDOW_C};
-use crate::energy::{BendingScheme, Energy};
-use crate::geometry::Membrane;
-use crate::mc::{McParams, Updater};
-use crate::mesh::{periodic_patch, Boundary, Mesh};
+use flippy_analysis::stats::{autocorrelation_time, block_average, SOKAL_WINDOW_C};
+use flippy_core::energy::{BendingScheme, Energy};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{McParams, Updater};
+use flippy_core::mesh::{periodic_patch, Boundary, Mesh};
 
 /// How node heights are weighted in `h_q = (1/N) Σ w_i h_i e^{−iq·x_i}`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -294,7 +294,7 @@ mod tests {
             .enumerate()
             .map(|(i, p)| {
                 let s = 0.2 * ((i * 7 % 5) as f64 - 2.0) / 2.0;
-                crate::mesh::Vec3::new(p.x + s, p.y - 0.5 * s, p.z + s)
+                flippy_core::mesh::Vec3::new(p.x + s, p.y - 0.5 * s, p.z + s)
             })
             .collect();
         m.set_positions(pos);

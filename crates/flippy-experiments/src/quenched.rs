@@ -12,9 +12,9 @@
 //! nonlinearity and in-plane motion do. Dense O(N³): meant for a few thousand
 //! nodes at most.
 
-use crate::analysis::planar_run::{projected_node_areas, HeightWeights};
-use crate::geometry::Membrane;
-use crate::mesh::{Boundary, Mesh, Vec3};
+use crate::planar_run::{projected_node_areas, HeightWeights};
+use flippy_core::geometry::Membrane;
+use flippy_core::mesh::{Boundary, Mesh, Vec3};
 use nalgebra::{DMatrix, DVector};
 use std::f64::consts::PI;
 
@@ -28,7 +28,7 @@ pub struct QuenchedMode {
     /// `|q|`.
     pub q: f64,
     /// `⟨|h_q|²⟩` at kT = 1 with `h_q = (1/N) Σ w_i (h_i − h̄) e^{−iq·x_i}`, the
-    /// convention of [`crate::analysis::spectrum::planar_height_spectrum`].
+    /// convention of [`flippy_analysis::spectrum::planar_height_spectrum`].
     pub variance: f64,
 }
 
@@ -128,7 +128,7 @@ pub fn quenched_height_spectrum(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::periodic_patch;
+    use flippy_core::mesh::periodic_patch;
 
     /// On the perfect triangular lattice the frozen spectrum of the longest
     /// mode is the continuum kT/(lx ly κ q⁴) up to the lattice Laplacian's

@@ -26,7 +26,7 @@ pub use cases::obtuse_fraction;
 pub use report::{drift, CaseReport};
 pub use table::{csv, markdown, verdict};
 
-use crate::energy::BendingScheme;
+use flippy_core::energy::BendingScheme;
 
 /// Every scheme the suite runs, default first (one list: a new scheme is a
 /// new column of the table).

@@ -9,10 +9,10 @@
 
 use super::atomic::write_atomic;
 use super::egg::{egg_to_json, parse_egg, Egg, EggNode};
-use crate::energy::Energy;
-use crate::geometry::{Membrane, Totals};
-use crate::mc::{McParams, UpdaterState};
-use crate::mesh::{Boundary, Mesh, Vec3};
+use flippy_core::energy::Energy;
+use flippy_core::geometry::{Membrane, Totals};
+use flippy_core::mc::{McParams, UpdaterState};
+use flippy_core::mesh::{Boundary, Mesh, Vec3};
 use std::path::Path;
 
 /// Egg nodes of a membrane (the C++ flippy's layout and sign convention: its

@@ -491,13 +491,13 @@ impl Cx<'_> {
             })
             .collect();
         for (i, node) in nodes.iter().enumerate() {
-            if node.nn_ids.len() > crate::mesh::MAX_VALENCE {
+            if node.nn_ids.len() > flippy_core::mesh::MAX_VALENCE {
                 return Err(topo(
                     i,
                     format!(
                         "{} neighbours; at most {} are supported",
                         node.nn_ids.len(),
-                        crate::mesh::MAX_VALENCE
+                        flippy_core::mesh::MAX_VALENCE
                     ),
                 ));
             }

@@ -15,12 +15,6 @@
 
 use std::fmt;
 
-// The modules were written as parts of one crate (`crate::mesh::…`,
-// `crate::io::…`); these private aliases keep those paths valid.
-#[cfg(test)]
-use crate as io;
-use flippy_core::{energy, geometry, mc, mesh};
-
 pub mod atomic;
 pub mod checkpoint;
 pub mod csv;

@@ -122,7 +122,7 @@ fn vertex_index(corner: &str, defined: usize, n: usize) -> Result<u32, FormatErr
 mod tests {
     use super::*;
 
-    use crate::io::test_mesh::{POS, TRI};
+    use crate::test_mesh::{POS, TRI};
 
     #[test]
     fn round_trip_is_exact() {

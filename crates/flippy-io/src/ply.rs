@@ -639,7 +639,7 @@ impl Binary<'_> {
 mod tests {
     use super::*;
 
-    use crate::io::test_mesh::{POS, TRI};
+    use crate::test_mesh::{POS, TRI};
 
     #[test]
     fn round_trip_is_exact() {

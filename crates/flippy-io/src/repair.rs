@@ -1,12 +1,12 @@
 //! Loading an egg with its neighbour rings repaired (see
-//! [`crate::mesh::repair`]): the explicit way to read hand-written eggs whose
+//! [`flippy_core::mesh::repair`]): the explicit way to read hand-written eggs whose
 //! rings are unordered or oriented inward.
 
-use crate::geometry::Membrane;
 use crate::checkpoint::membrane_from_egg;
 use crate::egg::parse_egg;
-use crate::mesh::repair::{repair_rings, RepairReport};
-use crate::mesh::Vec3;
+use flippy_core::geometry::Membrane;
+use flippy_core::mesh::repair::{repair_rings, RepairReport};
+use flippy_core::mesh::Vec3;
 use std::path::Path;
 
 /// Read the egg at `path`, put each ring in cyclic order and orient the

@@ -130,7 +130,7 @@ fn check_name(name: &str) -> Result<(), FormatError> {
 mod tests {
     use super::*;
 
-    use crate::io::test_mesh::{POS, TRI};
+    use crate::test_mesh::{POS, TRI};
 
     /// Reads back the sections we write (test-only; not a general VTK reader).
     fn sections(text: &str) -> Vec<(String, Vec<Vec<f64>>)> {

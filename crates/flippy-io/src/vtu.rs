@@ -255,7 +255,7 @@ fn xml_unescape(s: &str) -> Result<String, String> {
 mod tests {
     use super::*;
 
-    use crate::io::test_mesh::{POS, TRI};
+    use crate::test_mesh::{POS, TRI};
 
     /// The text between `<DataArray ... Name="name" ...>` and its end tag.
     fn array<'a>(text: &'a str, name: &str) -> Vec<&'a str> {

@@ -7,7 +7,7 @@ use super::model::Model;
 use super::polygon::PolygonModel;
 use super::tangent_angle::SineModel;
 use super::*;
-use crate::analysis::spheroid::{spheroid_area, spheroid_bending_energy, spheroid_volume};
+use crate::spheroid::{spheroid_area, spheroid_bending_energy, spheroid_volume};
 use std::f64::consts::PI;
 
 const TA: Parametrization = Parametrization::TangentAngle;

@@ -2,7 +2,7 @@
 
 use super::*;
 
-use crate::analysis::test_rng::TestRng as Rng;
+use crate::test_rng::TestRng as Rng;
 
 /// Gauss–Legendre nodes and weights on [−1, 1] (Newton on P_n).
 fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
@@ -233,8 +233,8 @@ fn bessel_j0_matches_tabulated_values() {
 /// wave, and the direction average differs from it only at O(q⁶a⁴).
 #[test]
 fn triangular_lattice_wavenumber_is_the_meyer_energy_of_a_wave() {
-    use crate::geometry::Membrane;
-    use crate::mesh::{periodic_patch, Boundary, Vec3};
+    use flippy_core::geometry::Membrane;
+    use flippy_core::mesh::{periodic_patch, Boundary, Vec3};
     let a = 1.3;
     let mut m = Membrane::new(periodic_patch(24, 24, a).unwrap());
     let Boundary::Periodic { lx, ly } = m.mesh().boundary() else {
@@ -440,8 +440,8 @@ fn milner_safran_fit_exact() {
 /// nodes and 0.94, 0.99, 1.00 with 2562.)
 #[test]
 fn lattice_eigenvalue_is_the_meyer_energy_of_a_sphere_mode() {
-    use crate::geometry::Membrane;
-    use crate::mesh::{icosphere, Vec3};
+    use flippy_core::geometry::Membrane;
+    use flippy_core::mesh::{icosphere, Vec3};
     let eps = 1e-3;
     for n_triang in [7, 15] {
         let mut m = Membrane::new(icosphere(n_triang, 1.0).unwrap());

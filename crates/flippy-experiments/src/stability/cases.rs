@@ -3,12 +3,12 @@
 //! [`run`] builds and runs any of them.
 
 use super::{Case, CaseReport, Expect, Size};
-use crate::analysis::demo::{demo_energy, demo_membrane};
-use crate::analysis::spheroid::spheroid_bending_energy;
-use crate::energy::{bending_energy, BendingScheme, Constraint, Energy};
-use crate::geometry::Membrane;
-use crate::mc::{McParams, Outcome, Updater};
-use crate::mesh::{icosphere, icosphere_radius_for_bond, Mesh, Vec3};
+use crate::demo::{demo_energy, demo_membrane};
+use flippy_analysis::spheroid::spheroid_bending_energy;
+use flippy_core::energy::{bending_energy, BendingScheme, Constraint, Energy};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{McParams, Outcome, Updater};
+use flippy_core::mesh::{icosphere, icosphere_radius_for_bond, Mesh, Vec3};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::PI;
@@ -318,7 +318,7 @@ pub(super) fn run(
         // Kantor–Nelson carries a Gaussian term (see `energy::bending`): its
         // continuum value on a closed genus-0 surface is W − 16π/3.
         let e = if scheme == BendingScheme::KantorNelson {
-            crate::energy::kantor_nelson_continuum(exact.energy, 2)
+            flippy_core::energy::kantor_nelson_continuum(exact.energy, 2)
         } else {
             exact.energy
         };

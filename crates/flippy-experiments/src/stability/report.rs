@@ -3,11 +3,11 @@
 //! observations count as failures.
 
 use super::{Case, Expect, DRIFT_LIMIT, SPIKE_LIMIT};
-use crate::analysis::intersect::self_intersections;
-use crate::energy::{node_bending, BendingScheme};
-use crate::geometry::{Membrane, Totals};
-use crate::mc::Updater;
-use crate::mesh::{Mesh, Vec3};
+use flippy_analysis::intersect::self_intersections;
+use flippy_core::energy::{node_bending, BendingScheme};
+use flippy_core::geometry::{Membrane, Totals};
+use flippy_core::mc::Updater;
+use flippy_core::mesh::{Mesh, Vec3};
 use std::time::Instant;
 
 /// What one case did to one scheme.
@@ -263,7 +263,7 @@ pub fn drift(kept: &Totals, fresh: &Totals) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{icosphere, icosphere_radius_for_bond};
+    use flippy_core::mesh::{icosphere, icosphere_radius_for_bond};
 
     #[test]
     fn every_failed_check_is_named_in_words() {
