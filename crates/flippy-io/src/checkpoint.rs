@@ -9,10 +9,10 @@
 
 use super::atomic::write_atomic;
 use super::egg::{egg_to_json, parse_egg, Egg, EggNode};
-use crate::energy::Energy;
-use crate::geometry::{Membrane, Totals};
-use crate::mc::{McParams, UpdaterState};
-use crate::mesh::{Boundary, Mesh, Vec3};
+use flippy_core::energy::Energy;
+use flippy_core::geometry::{Membrane, Totals};
+use flippy_core::mc::{McParams, UpdaterState};
+use flippy_core::mesh::{Boundary, Mesh, Vec3};
 use std::path::Path;
 
 /// Egg nodes of a membrane (the C++ flippy's layout and sign convention: its
@@ -42,7 +42,7 @@ pub fn membrane_from_egg(egg: &Egg, periodic: Option<(f64, f64)>) -> Result<Memb
     // Named by the egg's key here; the mesh's own check would not know it.
     // (The egg parser reads any finite double, so files round-trip exactly.)
     for (i, n) in egg.nodes.iter().enumerate() {
-        crate::mesh::check_position(n.pos).map_err(|m| format!("node {i}, field `pos`: {m}"))?;
+        flippy_core::mesh::check_position(n.pos).map_err(|m| format!("node {i}, field `pos`: {m}"))?;
     }
     let pos: Vec<Vec3> = egg.nodes.iter().map(|n| Vec3::from(n.pos)).collect();
     let rings: Vec<Vec<u32>> = egg.nodes.iter().map(|n| n.nn_ids.clone()).collect();
