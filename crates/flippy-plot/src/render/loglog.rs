@@ -3,10 +3,7 @@
 //!
 //! Built on the parent module's vector scene, so the same plot is written as SVG or PNG.
 
-use super::{
-    fmt_sig, png_text_scale, series_color, text_width, Anchor, Axes, Canvas, Prim, Rgb, Ticks,
-    ADVANCE, GREY_TEXT, INK,
-};
+use super::*;
 
 /// Shape drawn at each point of a series.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -183,7 +180,8 @@ impl LogLogPlot<'_> {
                 .trim()
                 .to_string();
         }
-        let (ch, lh, pad) = (ADVANCE as f64 * ts, 10.0 * ts, 8.0 * ts);
+        let base = Layout::new(w, ts);
+        let (ch, lh, pad) = (base.ch, base.lh, base.pad);
         let legend_w = self
             .series
             .iter()
@@ -193,17 +191,16 @@ impl LogLogPlot<'_> {
         let y_ticks = log_ticks(yr.0, yr.1);
         let x_ticks = log_ticks(xr.0, xr.1);
         let y_chars = y_ticks.max_chars();
-        let top = pad + if title.is_empty() { 0.0 } else { 1.8 * lh } + 1.6 * lh;
-        let left = pad + y_chars as f64 * ch + 8.0 * ts;
-        let right = pad + legend_w + 2.0 * ch;
-        let bottom = pad
-            + 1.8 * lh
-            + if self.x_label.is_empty() {
-                0.0
-            } else {
-                1.5 * lh
-            };
-        let (pw, ph) = (w - left - right, h - top - bottom);
+        // Title and y label on top, legend on the right, tick labels and x label below.
+        let lay = base
+            .top_band(!title.is_empty(), 1.8)
+            .top_band(true, 1.6)
+            .y_tick_band(y_chars)
+            .right_band(legend_w, 2.0)
+            .bottom_band(true, 1.8)
+            .bottom_band(!self.x_label.is_empty(), 1.5);
+        let (top, left) = (lay.top, lay.left);
+        let (pw, ph) = (lay.plot_w(), lay.plot_h(h));
         if pw < 60.0 || ph < 40.0 {
             return Err("picture is too small for the plot and its legend; make it larger".into());
         }
@@ -218,7 +215,14 @@ impl LogLogPlot<'_> {
 
         let mut c = Canvas::new(w, h);
         if !title.is_empty() {
-            c.text(w * 0.5, pad + lh, &title, ts * 1.15, Anchor::Middle, INK);
+            c.text(
+                w * 0.5,
+                lay.title_y(),
+                &title,
+                ts * 1.15,
+                Anchor::Middle,
+                INK,
+            );
         }
         if !self.y_label.is_empty() {
             c.text(left, top - 0.6 * lh, self.y_label, ts, Anchor::Start, INK);
@@ -269,8 +273,8 @@ impl LogLogPlot<'_> {
         }
         if !self.x_label.is_empty() {
             c.text(
-                left + 0.5 * pw,
-                h - pad,
+                lay.plot_mid_x(),
+                lay.x_label_y(h),
                 self.x_label,
                 ts,
                 Anchor::Middle,

@@ -1,6 +1,7 @@
 //! Unit tests of `render`.
 
 use super::*;
+use std::collections::HashMap;
 
 /// Unit icosphere: icosahedron with each triangle split `levels` times.
 fn icosphere(levels: usize) -> (Vec<[f64; 3]>, Vec<[u32; 3]>) {
