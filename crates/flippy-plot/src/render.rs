@@ -14,8 +14,9 @@
 //!   on logarithmic axes, such as error against cost.
 //!
 //! Everything is drawn by hand: a software z-buffer for meshes, a tiny vector
-//! scene for plots that is either written as SVG or rasterised, and a built-in
-//! 5×7 bitmap font so PNGs carry titles and numbers without font files.
+//! scene for plots that is either written as SVG or rasterised; PNG text goes
+//! through an embedded DejaVu Sans subset (Greek, math signs, accents; see
+//! `fonts/README.md`), and titles that do not fit wrap onto more lines.
 //! Bad input gives `Err` with a message naming the offending node or triangle;
 //! nothing here panics on user data.
 

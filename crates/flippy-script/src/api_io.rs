@@ -49,6 +49,7 @@ pub fn render_png(
     values: Option<Vec<f64>>,
 ) -> Result<(), String> {
     let (mut pos, mut tris) = plain(m);
+    let custom_values = values.is_some();
     let mut color_by: Vec<f64> = values.unwrap_or_else(|| {
         (0..m.n_nodes())
             .map(|i| 0.5 * m.node(i).mean_curvature2())
@@ -74,6 +75,13 @@ pub fn render_png(
         view,
         title,
         color_by: if color { Some(color_by) } else { None },
+        // The colour bar names what it shows: the default colouring is the
+        // discrete mean curvature H = ½ K·n̂, in inverse lengths.
+        color_label: Some(if custom_values {
+            "value (from the script)".into()
+        } else {
+            "mean curvature H [1/length]".into()
+        }),
         ..render::RenderOptions::default()
     };
     let png = render::render_mesh_png(&pos, &tris, &opts)?;

@@ -94,6 +94,75 @@ impl Axes {
         self.y0 + self.h - (y - self.yr.0) / (self.yr.1 - self.yr.0) * self.h
     }
 
+    /// Pieces of the polyline `pts` (pixels) inside the axes' rectangle:
+    /// segments are cut where they cross the frame (Liang–Barsky), so data
+    /// off scale does not run over labels.
+    pub(crate) fn clip(&self, pts: &[(f64, f64)]) -> Vec<Vec<(f64, f64)>> {
+        let (x0, y0, x1, y1) = (self.x0, self.y0, self.x0 + self.w, self.y0 + self.h);
+        let inside = |p: (f64, f64)| p.0 >= x0 && p.0 <= x1 && p.1 >= y0 && p.1 <= y1;
+        let mut out: Vec<Vec<(f64, f64)>> = Vec::new();
+        let mut cur: Vec<(f64, f64)> = Vec::new();
+        if pts.len() == 1 && inside(pts[0]) {
+            return vec![pts.to_vec()];
+        }
+        for w in pts.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let (mut t0, mut t1) = (0.0f64, 1.0f64);
+            let mut visible = true;
+            for (p, q) in [
+                (-dx, a.0 - x0),
+                (dx, x1 - a.0),
+                (-dy, a.1 - y0),
+                (dy, y1 - a.1),
+            ] {
+                if p == 0.0 {
+                    if q < 0.0 {
+                        visible = false;
+                    }
+                } else {
+                    let r = q / p;
+                    if p < 0.0 {
+                        t0 = t0.max(r);
+                    } else {
+                        t1 = t1.min(r);
+                    }
+                }
+            }
+            if !visible || t0 > t1 {
+                if cur.len() > 1 {
+                    out.push(std::mem::take(&mut cur));
+                }
+                cur.clear();
+                continue;
+            }
+            let pa = if t0 > 0.0 {
+                (a.0 + t0 * dx, a.1 + t0 * dy)
+            } else {
+                a
+            };
+            let pb = if t1 < 1.0 {
+                (a.0 + t1 * dx, a.1 + t1 * dy)
+            } else {
+                b
+            };
+            if cur.is_empty() || t0 > 0.0 {
+                if cur.len() > 1 {
+                    out.push(std::mem::take(&mut cur));
+                }
+                cur = vec![pa];
+            }
+            cur.push(pb);
+            if t1 < 1.0 {
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+        if cur.len() > 1 {
+            out.push(cur);
+        }
+        out
+    }
+
     /// Plot background, grid, frame, tick marks and (optionally) x labels.
     pub(crate) fn draw(&self, c: &mut Canvas, xt: &Ticks, yt: &Ticks, x_labels: bool, ts: f64) {
         c.prims.push(Prim::Rect {

@@ -122,7 +122,7 @@ impl Canvas {
                     scale,
                     anchor,
                     color,
-                } => r.text(*x, *y, text, scale.round().max(1.0) as u32, *color, *anchor),
+                } => r.text(*x, *y, text, *scale, *color, *anchor),
             }
         }
         r

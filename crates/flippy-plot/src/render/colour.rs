@@ -180,7 +180,20 @@ pub(crate) fn expand_range(lo: f64, hi: f64) -> (f64, f64) {
     }
 }
 
-pub(crate) fn color_bar_width(cs: &ColorScale, w: usize, label_scale: u32) -> usize {
+/// Lines of the colour bar's name, wrapped to the width the bar band can take.
+fn bar_label_lines(label: Option<&str>, w: usize, ls: u32) -> Vec<String> {
+    match label.map(str::trim).filter(|l| !l.is_empty()) {
+        Some(l) => wrap_text(l, (w / 3) as f64 - 2.0 * (w / 60).max(4) as f64, ls as f64),
+        None => Vec::new(),
+    }
+}
+
+pub(crate) fn color_bar_width(
+    cs: &ColorScale,
+    w: usize,
+    label_scale: u32,
+    label: Option<&str>,
+) -> usize {
     let chars = cs
         .labels()
         .iter()
@@ -189,18 +202,28 @@ pub(crate) fn color_bar_width(cs: &ColorScale, w: usize, label_scale: u32) -> us
         .unwrap_or(1);
     let pad = (w / 60).max(4);
     let bar = (w / 45).max(6);
-    pad + bar
+    let ticks = pad
+        + bar
         + 4 * label_scale as usize
         + (text_width(&"0".repeat(chars)) as usize) * label_scale as usize
-        + pad
+        + pad;
+    let name = bar_label_lines(label, w, label_scale)
+        .iter()
+        .map(|l| (text_width(l) * label_scale as f64).ceil() as usize + 2 * pad)
+        .max()
+        .unwrap_or(0);
+    ticks.max(name)
 }
 
+/// Draws the colour bar in the band right of `x_band`, below `top`: the
+/// gradient, its tick values and, above it, the name of the quantity.
 pub(crate) fn draw_color_bar(
     img: &mut Raster,
     cs: &ColorScale,
     x_band: usize,
     top: usize,
     ls: u32,
+    label: Option<&str>,
 ) {
     let pad = (img.w / 60).max(4) as f64;
     let bar_w = (img.w / 45).max(6) as f64;
@@ -208,6 +231,12 @@ pub(crate) fn draw_color_bar(
     let bar_h = (0.5 * avail).max(20.0);
     let x0 = x_band as f64 + pad;
     let y0 = top as f64 + 0.5 * (avail - bar_h);
+    let lines = bar_label_lines(label, img.w, ls);
+    let line_h = 13.0 * ls as f64;
+    for (k, line) in lines.iter().enumerate() {
+        let y = y0 - 0.6 * line_h - (lines.len() - 1 - k) as f64 * line_h;
+        img.text(x0, y, line, ls as f64, INK, Anchor::Start);
+    }
     let rows = bar_h.round() as usize;
     for r in 0..rows {
         let t = 1.0 - (r as f64 + 0.5) / rows as f64;
@@ -229,7 +258,7 @@ pub(crate) fn draw_color_bar(
             xr + 4.0 * ls as f64 + 1.0,
             yy + 3.5 * ls as f64,
             &label,
-            ls,
+            ls as f64,
             INK,
             Anchor::Start,
         );

@@ -9,13 +9,18 @@ use super::*;
 /// Spacing of one picture: its text metrics and the widths of the bands
 /// around the plot area, in pixels. Built with the `*_band` methods, which add
 /// to a band in the order called.
+/// Text scale of titles relative to labels.
+pub(crate) const TITLE_SCALE: f64 = 1.15;
+/// Baseline-to-baseline distance of wrapped lines, in line heights.
+const LINE_SPACING: f64 = 1.3;
+
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Layout {
     /// Picture width.
     pub(crate) w: f64,
     /// Text scale (1 ≈ 10 px type).
     pub(crate) ts: f64,
-    /// Advance of one character of the built-in font.
+    /// Nominal advance of one character (see [`ADVANCE`]).
     pub(crate) ch: f64,
     /// Line height.
     pub(crate) lh: f64,
@@ -102,6 +107,44 @@ impl Layout {
     /// Baseline of the x-axis label in a picture `h` tall.
     pub(crate) fn x_label_y(&self, h: f64) -> f64 {
         h - self.pad
+    }
+
+    /// `s` wrapped at spaces to the picture's width inside the padding, at
+    /// `scale` times the text scale; no lines for an empty `s`.
+    pub(crate) fn wrap(&self, s: &str, scale: f64) -> Vec<String> {
+        if s.trim().is_empty() {
+            return Vec::new();
+        }
+        wrap_text(s, self.w - 2.0 * self.pad, scale * self.ts)
+    }
+
+    /// Line heights taken by the lines after the first of a wrapped text
+    /// at `scale` times the text scale.
+    pub(crate) fn extra_lines(&self, lines: usize, scale: f64) -> f64 {
+        LINE_SPACING * scale * lines.saturating_sub(1) as f64
+    }
+
+    /// Draws wrapped lines centred across the picture, the first with its
+    /// baseline at `y`.
+    pub(crate) fn draw_lines(
+        &self,
+        c: &mut Canvas,
+        lines: &[String],
+        y: f64,
+        scale: f64,
+        color: Rgb,
+    ) {
+        for (k, line) in lines.iter().enumerate() {
+            let yk = y + LINE_SPACING * scale * self.lh * k as f64;
+            c.text(
+                0.5 * self.w,
+                yk,
+                line,
+                scale * self.ts,
+                Anchor::Middle,
+                color,
+            );
+        }
     }
 
     /// Horizontal centre of the plot area (where axis labels are centred).

@@ -181,6 +181,7 @@ impl LogLogPlot<'_> {
                 .to_string();
         }
         let base = Layout::new(w, ts);
+        let title_lines = base.wrap(&title, TITLE_SCALE);
         let (ch, lh, pad) = (base.ch, base.lh, base.pad);
         let legend_w = self
             .series
@@ -193,7 +194,10 @@ impl LogLogPlot<'_> {
         let y_chars = y_ticks.max_chars();
         // Title and y label on top, legend on the right, tick labels and x label below.
         let lay = base
-            .top_band(!title.is_empty(), 1.8)
+            .top_band(
+                !title.is_empty(),
+                1.8 + base.extra_lines(title_lines.len(), TITLE_SCALE),
+            )
             .top_band(true, 1.6)
             .y_tick_band(y_chars)
             .right_band(legend_w, 2.0)
@@ -214,16 +218,7 @@ impl LogLogPlot<'_> {
         };
 
         let mut c = Canvas::new(w, h);
-        if !title.is_empty() {
-            c.text(
-                w * 0.5,
-                lay.title_y(),
-                &title,
-                ts * 1.15,
-                Anchor::Middle,
-                INK,
-            );
-        }
+        lay.draw_lines(&mut c, &title_lines, lay.title_y(), TITLE_SCALE, INK);
         if !self.y_label.is_empty() {
             c.text(left, top - 0.6 * lh, self.y_label, ts, Anchor::Start, INK);
         }

@@ -20,8 +20,11 @@ pub struct RenderOptions {
     /// Fixed colour-scale limits `(lo, hi)`, e.g. to compare movie frames;
     /// `None` takes them from `color_by` (symmetric about 0 if values change sign).
     pub color_range: Option<(f64, f64)>,
-    /// Text drawn across the top.
+    /// Text drawn across the top (wrapped onto more lines when too wide).
     pub title: Option<String>,
+    /// What `color_by` is, with its unit, e.g. "mean curvature H [1/l_min]";
+    /// written above the colour bar.
+    pub color_label: Option<String>,
     /// Draw thin dark lines along every triangle edge.
     pub edges: bool,
     /// Flat or smooth lighting.
@@ -38,6 +41,7 @@ impl Default for RenderOptions {
             color_by: None,
             color_range: None,
             title: None,
+            color_label: None,
             edges: false,
             shading: Shading::Smooth,
         }
@@ -132,14 +136,14 @@ pub(crate) fn render_mesh_raster(
     let title_scale = ((short / 280.0).round() as u32).clamp(1, 6);
     let label_scale = ((short / 420.0).round() as u32).clamp(1, 4);
     let title = opts.title.as_deref().filter(|t| !t.trim().is_empty());
-    let top_band = if title.is_some() {
-        (16 * title_scale as usize).min(h / 3)
-    } else {
-        0
-    };
-    let bar_band = scale
-        .as_ref()
-        .map_or(0, |s| color_bar_width(s, w, label_scale).min(w / 3));
+    // Long titles wrap onto more lines instead of running off the picture.
+    let title_lines = title.map_or(Vec::new(), |t| {
+        wrap_text(t, 0.94 * w as f64, title_scale as f64)
+    });
+    let top_band = (16 * title_scale as usize * title_lines.len()).min(h / 3);
+    let bar_band = scale.as_ref().map_or(0, |s| {
+        color_bar_width(s, w, label_scale, opts.color_label.as_deref()).min(w / 3)
+    });
     let region_w = (w - bar_band) as f64;
     let region_h = (h - top_band) as f64;
 
@@ -317,19 +321,21 @@ pub(crate) fn render_mesh_raster(
         }
     }
 
-    if let Some(t) = title {
-        let baseline = (top_band as f64 * 0.5 + 3.5 * title_scale as f64).round();
+    let line_h = top_band as f64 / title_lines.len().max(1) as f64;
+    for (k, line) in title_lines.iter().enumerate() {
+        let baseline = (line_h * (k as f64 + 0.5) + 3.5 * title_scale as f64).round();
         img.text(
             w as f64 * 0.5,
             baseline,
-            t,
-            title_scale,
+            line,
+            title_scale as f64,
             INK,
             Anchor::Middle,
         );
     }
     if let Some(cs) = &scale {
-        draw_color_bar(&mut img, cs, w - bar_band, top_band, label_scale);
+        let label = opts.color_label.as_deref();
+        draw_color_bar(&mut img, cs, w - bar_band, top_band, label_scale, label);
     }
     Ok(img)
 }

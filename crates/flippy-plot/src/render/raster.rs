@@ -16,7 +16,7 @@ pub(crate) fn check_size(width: u32, height: u32, min: u32) -> Result<(), String
     Ok(())
 }
 
-/// Text scale of a PNG plot: the built-in font grows in whole steps with
+/// Text scale of a PNG plot: the text grows in whole steps with
 /// the picture (1 up to ~525 px on the short side, at most 4).
 pub(crate) fn png_text_scale(width: u32, height: u32) -> f64 {
     ((width.min(height) as f64 / 350.0).round()).clamp(1.0, 4.0)
@@ -56,38 +56,17 @@ impl Raster {
         }
     }
 
-    /// Draws `s` with its baseline at `y`, in blocks of `scale` pixels.
-    pub(crate) fn text(&mut self, x: f64, y: f64, s: &str, scale: u32, c: Rgb, anchor: Anchor) {
-        let sc = scale.max(1) as i64;
-        let w = text_width(s) * sc as f64;
+    /// Draws `s` in the embedded font with its baseline at `y`, at text
+    /// scale `scale` (1 ≈ 10 px type), antialiased.
+    pub(crate) fn text(&mut self, x: f64, y: f64, s: &str, scale: f64, c: Rgb, anchor: Anchor) {
+        let w = text_width(s) * scale;
         let left = match anchor {
             Anchor::Start => x,
             Anchor::Middle => x - 0.5 * w,
             Anchor::End => x - w,
-        }
-        .round() as i64;
-        let top = y.round() as i64 - GLYPH_H as i64 * sc;
-        for (k, ch) in s.chars().enumerate() {
-            let (rows, drop) = glyph(ch);
-            let gx = left + (k * ADVANCE) as i64 * sc;
-            let gy = top + drop as i64 * sc;
-            for (r, bits) in rows.iter().enumerate() {
-                for col in 0..GLYPH_W {
-                    if bits >> (GLYPH_W - 1 - col) & 1 == 1 {
-                        for dy in 0..sc {
-                            for dx in 0..sc {
-                                self.blend(
-                                    gx + col as i64 * sc + dx,
-                                    gy + r as i64 * sc + dy,
-                                    c,
-                                    1.0,
-                                );
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        };
+        let px = PX_PER_SCALE * scale as f32;
+        rasterize_text(s, left, y, px, |px, py, k| self.blend(px, py, c, k));
     }
 
     /// Antialiased stroke of a polyline; joins are not double-darkened because

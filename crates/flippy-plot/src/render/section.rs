@@ -127,22 +127,26 @@ pub(crate) fn plane_basis(n: V3) -> (V3, V3) {
     }
 }
 
-/// "x", "-z", … for axis-aligned directions, else the rounded components.
-pub(crate) fn axis_name(e: V3) -> String {
+/// Axis title in words for the in-plane direction `e` (from [`plane_basis`]
+/// for a plane that is `upright` or not; `vertical` for the picture's y axis):
+/// "position along x", "height z", or, when `e` is no world axis, what it is.
+pub(crate) fn axis_words(e: V3, upright: bool, vertical: bool) -> String {
     for (k, name) in ["x", "y", "z"].iter().enumerate() {
-        if e[k] > 0.999 {
-            return name.to_string();
-        }
-        if e[k] < -0.999 {
-            return format!("-{name}");
+        if e[k].abs() > 0.999 {
+            let sign = if e[k] < 0.0 { "−" } else { "" };
+            return if k == 2 && vertical {
+                format!("height {sign}z")
+            } else {
+                format!("position along {sign}{name}")
+            };
         }
     }
-    format!(
-        "({}, {}, {})",
-        fmt_sig(e[0], 2),
-        fmt_sig(e[1], 2),
-        fmt_sig(e[2], 2)
-    )
+    match (upright, vertical) {
+        (true, false) => "horizontal position in the cut plane".into(),
+        (true, true) => "height (z tilted into the cut plane)".into(),
+        (false, false) => "x position, projected onto the cut plane".into(),
+        (false, true) => "y position, projected onto the cut plane".into(),
+    }
 }
 
 pub(crate) fn section_canvas(
@@ -163,8 +167,44 @@ pub(crate) fn section_canvas(
         })
         .collect();
     // Title and subtitle on top, tick labels and the axis name below.
-    let lay = Layout::new(w, ts)
-        .top_band(true, 4.4)
+    let title = if title.trim().is_empty() {
+        "cross-section"
+    } else {
+        title.trim()
+    };
+    let n_points: usize = loops.iter().map(|l| l.points.len()).sum();
+    let n_closed = loops.iter().filter(|l| l.closed).count();
+    let count = |n: usize, what: &str| match n {
+        0 => None,
+        1 => Some(format!("1 {what} curve")),
+        n => Some(format!("{n} {what} curves")),
+    };
+    let summary = if loops.is_empty() {
+        "the plane does not cut the mesh".to_string()
+    } else {
+        let parts: Vec<String> = [
+            count(n_closed, "closed"),
+            count(loops.len() - n_closed, "open"),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        format!("{}, {n_points} points", parts.join(", "))
+    };
+    let subtitle = format!(
+        "plane n·r = {} with n = ({}, {}, {}); {summary}",
+        fmt_sig(offset, 4),
+        fmt_sig(n[0], 3),
+        fmt_sig(n[1], 3),
+        fmt_sig(n[2], 3)
+    );
+    let base = Layout::new(w, ts);
+    let title_lines = base.wrap(title, TITLE_SCALE);
+    let sub_lines = base.wrap(&subtitle, 1.0);
+    let extra =
+        base.extra_lines(title_lines.len(), TITLE_SCALE) + base.extra_lines(sub_lines.len(), 1.0);
+    let lay = base
+        .top_band(true, 4.4 + extra)
         .bottom_band(true, 3.2)
         .left_chars(8.0)
         .right_band(0.0, 3.0);
@@ -203,53 +243,9 @@ pub(crate) fn section_canvas(
     let yt = Ticks::new(ax.yr.0, ax.yr.1, target(ph));
 
     let mut c = Canvas::new(w, h);
-    let title = if title.trim().is_empty() {
-        "cross-section"
-    } else {
-        title.trim()
-    };
-    c.text(
-        w * 0.5,
-        lay.title_y(),
-        title,
-        ts * 1.15,
-        Anchor::Middle,
-        INK,
-    );
-    let n_points: usize = loops.iter().map(|l| l.points.len()).sum();
-    let n_closed = loops.iter().filter(|l| l.closed).count();
-    let count = |n: usize, what: &str| match n {
-        0 => None,
-        1 => Some(format!("1 {what} curve")),
-        n => Some(format!("{n} {what} curves")),
-    };
-    let summary = if loops.is_empty() {
-        "the plane does not cut the mesh".to_string()
-    } else {
-        let parts: Vec<String> = [
-            count(n_closed, "closed"),
-            count(loops.len() - n_closed, "open"),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
-        format!("{}, {n_points} points", parts.join(", "))
-    };
-    let subtitle = format!(
-        "plane n.r = {} with n = ({}, {}, {}); {summary}",
-        fmt_sig(offset, 4),
-        fmt_sig(n[0], 3),
-        fmt_sig(n[1], 3),
-        fmt_sig(n[2], 3)
-    );
-    c.text(
-        w * 0.5,
-        pad + 2.9 * lh,
-        &subtitle,
-        ts,
-        Anchor::Middle,
-        GREY_TEXT,
-    );
+    lay.draw_lines(&mut c, &title_lines, lay.title_y(), TITLE_SCALE, INK);
+    let sub_y = pad + 2.9 * lh + lay.extra_lines(title_lines.len(), TITLE_SCALE) * lh;
+    lay.draw_lines(&mut c, &sub_lines, sub_y, 1.0, GREY_TEXT);
 
     ax.draw(&mut c, &xt, &yt, true, ts);
     // Through-origin lines help to judge symmetry.
@@ -284,20 +280,21 @@ pub(crate) fn section_canvas(
             width: 2.0 * ts.max(1.0) / 1.3,
         });
     }
+    let upright = n[2].abs() < 0.9;
     c.text(
         left + 0.5 * pw,
-        h - pad,
-        &axis_name(e1),
+        lay.x_label_y(h),
+        &axis_words(e1, upright, false),
         ts,
         Anchor::Middle,
         INK,
     );
     c.text(
-        left - 2.0 * ts,
+        left,
         top - 0.5 * lh,
-        &axis_name(e2),
+        &axis_words(e2, upright, true),
         ts,
-        Anchor::End,
+        Anchor::Start,
         INK,
     );
     c

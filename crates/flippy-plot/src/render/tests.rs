@@ -246,7 +246,11 @@ fn cross_section_of_unit_sphere() {
     }
     let svg = cross_section_svg(&p, &t, [0.0, 1.0, 0.0], 0.0, "y = 0").unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("<polygon"));
-    assert!(svg.contains(">x</text>") && svg.contains(">z</text>"));
+    assert!(svg.contains(">position along x</text>") && svg.contains(">height z</text>"));
+    assert_eq!(
+        axis_words([0.0, 0.6, 0.8], true, true),
+        "height (z tilted into the cut plane)"
+    );
     let miss = cross_section_svg(&p, &t, [0.0, 0.0, 1.0], 5.0, "").unwrap();
     assert!(miss.contains("does not cut"));
     let (w, h, _) =
@@ -418,15 +422,156 @@ fn number_formatting() {
     assert_eq!(nice_step(3.2), 5.0);
 }
 
+/// Width, height and pixels of a glyph's ink.
+type Bitmap = (u32, u32, Vec<u8>);
+
+/// Coverage bitmap of glyph `c` at 40 px, cropped to its ink box, with the
+/// box size: enough to tell two glyph shapes apart.
+fn glyph_bitmap(c: char) -> Bitmap {
+    let (mut xs, mut ys, mut px) = (vec![], vec![], vec![]);
+    rasterize_text(&c.to_string(), 0.0, 40.0, 40.0, |x, y, k| {
+        if k > 0.25 {
+            xs.push(x);
+            ys.push(y);
+            px.push((x, y));
+        }
+    });
+    if px.is_empty() {
+        return (0, 0, vec![]);
+    }
+    let (x0, y0) = (*xs.iter().min().unwrap(), *ys.iter().min().unwrap());
+    let (w, h) = (
+        (xs.iter().max().unwrap() - x0 + 1) as u32,
+        (ys.iter().max().unwrap() - y0 + 1) as u32,
+    );
+    let mut bits = vec![0u8; (w * h) as usize];
+    for (x, y) in px {
+        bits[((y - y0) as u32 * w + (x - x0) as u32) as usize] = 1;
+    }
+    (w, h, bits)
+}
+
 #[test]
-fn font_covers_plain_text() {
-    let sample = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789 .,:;-+=()[]/_%<>'\"!?#*^|~&";
-    for ch in sample.chars() {
-        assert!(GLYPHS.iter().any(|(g, _)| *g == ch), "missing glyph {ch:?}");
+fn font_covers_greek_math_and_accents() {
+    let sample = "ABCXYZabcxyz0123456789 .,:;-+=()[]/_%<>'\"!?#*^|~& \
+                  κσαβγδεμνπρτφχψωΔΣΩ ⟨⟩±×·√≈≤≥−½²³₀₁₂₃₄₅₆₇₈₉ éèêàçñöüÅØß°";
+    for ch in sample.chars().filter(|c| !c.is_whitespace()) {
+        assert!(
+            has_glyph(ch),
+            "font has no glyph for {ch:?} (U+{:04X})",
+            ch as u32
+        );
     }
-    let mut seen = std::collections::HashSet::new();
-    for (g, rows) in GLYPHS {
-        assert!(seen.insert(*g), "duplicate glyph {g:?}");
-        assert!(rows.iter().all(|r| *r < 32), "glyph {g:?} wider than 5");
+    // A character outside the subset falls back to notdef, which the check sees.
+    assert!(!has_glyph('\u{4E2D}'));
+}
+
+#[test]
+fn title_glyphs_are_drawn_not_boxes() {
+    // The notdef glyph (what a missing character is drawn as) as reference.
+    let notdef = glyph_bitmap('\u{4E2D}');
+    assert!(!notdef.2.is_empty(), "notdef glyph has an outline");
+    let title = "κ = 10 kT, σ = 0.5, ⟨h²⟩";
+    let mut seen: Vec<(char, Bitmap)> = Vec::new();
+    for ch in title.chars().filter(|c| !c.is_whitespace()) {
+        let g = glyph_bitmap(ch);
+        assert!(!g.2.is_empty(), "{ch:?} draws nothing");
+        assert_ne!(g, notdef, "{ch:?} is drawn as the notdef box");
+        for (other, og) in &seen {
+            if *other != ch {
+                assert_ne!(&g, og, "{ch:?} and {other:?} give the same bitmap");
+            }
+        }
+        seen.push((ch, g));
     }
+    // And the whole title reaches a PNG: ink in the title band of a plot.
+    let x = [0.0, 1.0, 2.0];
+    let y = [1.0, 2.0, 1.5];
+    let series = [("⟨h²⟩", &y[..])];
+    let plot = TracePlot {
+        title,
+        ..TracePlot::new(&x, &series)
+    };
+    let png = plot.png(600, 400).unwrap();
+    if let Ok(dir) = std::env::var("FLIPPY_PLOT_SAMPLES") {
+        std::fs::write(format!("{dir}/greek_title.png"), &png).unwrap();
+    }
+    let (w, h, img) = decode(&png);
+    let band = (0..30).flat_map(|y| (0..w).map(move |x| (x, y)));
+    let ink = band.filter(|&(x, y)| is_ink(&img, w, h, x, y)).count();
+    assert!(ink > 100, "title band has only {ink} inked pixels");
+}
+
+#[test]
+fn start_up_transient_does_not_flatten_the_trace() {
+    // Energy of a relaxing run: one huge first sample, then values near 100.
+    let x: Vec<f64> = (0..40).map(|i| i as f64).collect();
+    let mut e: Vec<f64> = x.iter().map(|&i| 100.0 + (0.7 * i).sin()).collect();
+    e[0] = 1.0e5;
+    let pts: Vec<(f64, f64)> = x.iter().copied().zip(e.iter().copied()).collect();
+    assert_eq!(transient(&pts), 1);
+    // Without the outlier there is no transient to leave out.
+    assert_eq!(transient(&pts[1..]), 0);
+    let series = [("energy [kT]", &e[..])];
+    let plot = TracePlot::new(&x, &series);
+    let svg = plot.svg().unwrap();
+    assert!(
+        svg.contains("first 1 sample off scale (to 100000)"),
+        "{svg}"
+    );
+    // The y tick labels stay near 100, not 0 … 1e5.
+    assert!(svg.contains(">100</text>") && !svg.contains(">5e4</text>"));
+    let png = plot.png(600, 300).unwrap();
+    if let Ok(dir) = std::env::var("FLIPPY_PLOT_SAMPLES") {
+        std::fs::write(format!("{dir}/transient.png"), &png).unwrap();
+    }
+}
+
+#[test]
+fn clipping_keeps_lines_inside_the_frame() {
+    let ax = Axes {
+        x0: 0.0,
+        y0: 0.0,
+        w: 10.0,
+        h: 10.0,
+        xr: (0.0, 1.0),
+        yr: (0.0, 1.0),
+    };
+    let pieces = ax.clip(&[(5.0, -20.0), (5.0, 5.0), (8.0, 5.0), (20.0, 5.0)]);
+    assert_eq!(
+        pieces,
+        vec![vec![(5.0, 0.0), (5.0, 5.0), (8.0, 5.0), (10.0, 5.0)]]
+    );
+    assert!(ax.clip(&[(-5.0, -5.0), (-1.0, -2.0)]).is_empty());
+}
+
+#[test]
+fn long_titles_wrap_instead_of_being_clipped() {
+    let lines = wrap_text("a rather long title that cannot fit", 60.0, 1.0);
+    assert!(lines.len() > 2, "{lines:?}");
+    assert!(lines
+        .iter()
+        .all(|l| text_width(l) <= 60.0 || !l.contains(' ')));
+    assert_eq!(lines.join(" "), "a rather long title that cannot fit");
+    let x = [0.0, 1.0];
+    let y = [0.0, 1.0];
+    let series = [("y", &y[..])];
+    let title = "energy trace of the deflated vesicle at κ = 10 kT, σ = 0.5 with K_A = 1000";
+    let svg = TracePlot {
+        title,
+        ..TracePlot::new(&x, &series)
+    }
+    .png(300, 300);
+    assert!(svg.is_ok());
+    let opts = RenderOptions {
+        width: 200,
+        height: 200,
+        title: Some(title.into()),
+        ..RenderOptions::default()
+    };
+    let (p, t) = icosphere(1);
+    let img = render_mesh_raster(&p, &t, &opts).unwrap();
+    // Wrapped: no title pixels in the outer columns (a clipped title runs to the edges).
+    let inked = |x: usize| (0..40).any(|y| img.px[y * img.w + x][0] < 0.5);
+    assert!(!inked(0) && !inked(img.w - 1));
 }

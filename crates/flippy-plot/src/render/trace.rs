@@ -115,8 +115,13 @@ impl<'a> TracePlot<'a> {
         }
 
         // Title on top; tick labels, then the x label, below.
-        let lay = Layout::new(w, ts)
-            .top_band(!title.is_empty(), 1.6)
+        let title_lines = Layout::new(w, ts).wrap(&title, TITLE_SCALE);
+        let lay = Layout::new(w, ts);
+        let lay = lay
+            .top_band(
+                !title.is_empty(),
+                1.6 + lay.extra_lines(title_lines.len(), TITLE_SCALE),
+            )
             .bottom_band(true, 1.6)
             .bottom_band(!self.x_label.is_empty(), 1.5);
         let (ch, lh, pad, top, bottom) = (lay.ch, lay.lh, lay.pad, lay.top, lay.bottom);
@@ -171,10 +176,18 @@ impl<'a> TracePlot<'a> {
         } else {
             (0..self.series.len()).map(|i| vec![i]).collect()
         };
+        // A panel's range leaves out a start-up transient (see `transient`),
+        // which is clipped at the frame and reported in the panel's header.
+        let skip: Vec<usize> = panel_sets
+            .iter()
+            .map(|set| if shared { 0 } else { transient(&pts[set[0]]) })
+            .collect();
         let y_ranges: Vec<(f64, f64)> = panel_sets
             .iter()
-            .map(|set| {
-                let mm = finite_min_max(set.iter().flat_map(|&i| pts[i].iter().map(|p| p.1)));
+            .zip(&skip)
+            .map(|(set, &k)| {
+                let ys = set.iter().flat_map(|&i| pts[i][k..].iter().map(|p| p.1));
+                let mm = finite_min_max(ys);
                 let (lo, hi) = mm.map_or((0.0, 1.0), |(a, b)| expand_range(a, b));
                 let padv = 0.06 * (hi - lo);
                 (lo - padv, hi + padv)
@@ -214,16 +227,7 @@ impl<'a> TracePlot<'a> {
         }
 
         let mut c = Canvas::new(w, total_h);
-        if !title.is_empty() {
-            c.text(
-                w * 0.5,
-                lay.title_y(),
-                &title,
-                ts * 1.15,
-                Anchor::Middle,
-                INK,
-            );
-        }
+        lay.draw_lines(&mut c, &title_lines, lay.title_y(), TITLE_SCALE, INK);
         let line_w = 1.0 * ts;
         let mut y_cursor = top;
         if shared {
@@ -269,9 +273,9 @@ impl<'a> TracePlot<'a> {
                 let data = decimate(&pts[i], plot_w.max(1.0) as usize);
                 let line: Vec<(f64, f64)> =
                     data.iter().map(|&(a, b)| (ax.px(a), ax.py(b))).collect();
-                if !line.is_empty() {
+                for piece in ax.clip(&line) {
                     c.prims.push(Prim::Path {
-                        pts: line,
+                        pts: piece,
                         closed: false,
                         color: series_color(i),
                         width: line_w,
@@ -285,7 +289,26 @@ impl<'a> TracePlot<'a> {
                 c.text(left, base, name, ts, Anchor::Start, series_color(i));
                 match pts[i].last() {
                     Some(&(_, last)) => {
-                        let s = format!("last {}", fmt_sig(last, 5));
+                        let mut s = format!("last {}", fmt_sig(last, 5));
+                        if skip[k] > 0 {
+                            let far =
+                                pts[i][..skip[k]]
+                                    .iter()
+                                    .map(|p| p.1)
+                                    .fold(f64::NAN, |a, v| {
+                                        if (v - last).abs() > (a - last).abs() || a.is_nan() {
+                                            v
+                                        } else {
+                                            a
+                                        }
+                                    });
+                            let n = skip[k];
+                            s = format!(
+                                "first {n} sample{} off scale (to {}), {s}",
+                                if n == 1 { "" } else { "s" },
+                                fmt_sig(far, 4)
+                            );
+                        }
                         c.text(left + plot_w, base, &s, ts, Anchor::End, GREY_TEXT);
                     }
                     None => c.text(
@@ -311,6 +334,31 @@ impl<'a> TracePlot<'a> {
             );
         }
         Ok(c)
+    }
+}
+
+/// How many leading points form a start-up transient that would flatten the
+/// rest of the trace (e.g. the energy of a freshly deflated vesicle): the
+/// leading run of points lying more than twice the settled range outside the
+/// range of the last three quarters, if that run is at most a quarter of the
+/// series. 0 when there is none, or fewer than 8 points.
+pub(crate) fn transient(pts: &[(f64, f64)]) -> usize {
+    let n = pts.len();
+    if n < 8 {
+        return 0;
+    }
+    let Some((lo, hi)) = finite_min_max(pts[n / 4..].iter().map(|p| p.1)) else {
+        return 0;
+    };
+    let span = (hi - lo).max(1e-12 * lo.abs().max(hi.abs()));
+    let k = pts
+        .iter()
+        .take_while(|p| p.1 < lo - 2.0 * span || p.1 > hi + 2.0 * span)
+        .count();
+    if k <= n / 4 {
+        k
+    } else {
+        0
     }
 }
 
@@ -373,7 +421,7 @@ pub fn trace_plot_svg(
     .svg()
 }
 
-/// PNG line plot with one panel per series, text in the built-in font.
+/// PNG line plot with one panel per series, text in the embedded font.
 pub fn trace_plot_png(
     x: &[f64],
     series: &[(&str, &[f64])],
