@@ -42,7 +42,8 @@ pub fn membrane_from_egg(egg: &Egg, periodic: Option<(f64, f64)>) -> Result<Memb
     // Named by the egg's key here; the mesh's own check would not know it.
     // (The egg parser reads any finite double, so files round-trip exactly.)
     for (i, n) in egg.nodes.iter().enumerate() {
-        flippy_core::mesh::check_position(n.pos).map_err(|m| format!("node {i}, field `pos`: {m}"))?;
+        flippy_core::mesh::check_position(n.pos)
+            .map_err(|m| format!("node {i}, field `pos`: {m}"))?;
     }
     let pos: Vec<Vec3> = egg.nodes.iter().map(|n| Vec3::from(n.pos)).collect();
     let rings: Vec<Vec<u32>> = egg.nodes.iter().map(|n| n.nn_ids.clone()).collect();
