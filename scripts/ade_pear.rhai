@@ -14,7 +14,8 @@ const KAPPA = 10.0;
 const ALPHA = 4.0;               // ᾱ: stiff enough that Δa follows Δa₀ closely
 const K_A = 1000.0;
 const K_V = 1000.0;
-const STAGES = [1.05, 1.12, 1.2, 1.28];   // Δa₀: prolate, pear, pear with neck, bud
+const DA0 = [1.05, 1.12, 1.2, 1.28];      // Δa₀: prolate, pear, pear with neck, bud
+const STAGES = 4;                          // how many of them to run
 const SWEEPS_PER_STAGE = 6000;
 const KT = 1.0;
 const SEED = 18;
@@ -24,8 +25,8 @@ let A0 = mesh.area;
 let V0 = mesh.volume;             // sphere: v = 1, so V_RED · V0 has v = V_RED at area A0
 mesh.scale(1.0, 1.0, 1.2);        // a slightly prolate start picks the prolate branch
 
-let k = 0;
-for da0 in STAGES {
+for k in 0..STAGES {
+    let da0 = DA0[k];
     let energy = helfrich(#{ kappa: KAPPA })
                + area_constraint(#{ k: K_A, target: A0 })
                + volume_constraint(#{ k: K_V, target: V_RED * V0 })
@@ -34,6 +35,5 @@ for da0 in STAGES {
     mc.sweep(SWEEPS_PER_STAGE);
     print(`Δa₀ = ${da0}: Δa = ${mesh.delta_a}, v = ${mesh.reduced_volume}, E_bend/(8πκ) = ${mesh.unit_bending_energy / (8.0 * PI())}, E = ${mc.energy}`);
     render_png(mesh, `ade_pear_${k}.png`, #{ view: "side", title: `ADE, v = ${V_RED}, Δa₀ = ${da0}: Δa = ${mesh.delta_a}` });
-    k += 1;
 }
 save_egg(mesh, "ade_pear.json");

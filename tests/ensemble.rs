@@ -331,9 +331,20 @@ fn sigint_then_the_same_command_gives_the_uninterrupted_bytes() {
 fn max_time_stops_every_member_with_its_checkpoint() {
     let d = tmp("maxtime");
     write_script(&d, "script.rhai", SCRIPT);
+    // Members that cannot finish within the limit on any machine.
+    let endless: Vec<&str> = LONG
+        .iter()
+        .map(|&a| {
+            if a == "SWEEPS=5000" {
+                "SWEEPS=100000000"
+            } else {
+                a
+            }
+        })
+        .collect();
     let o = ensemble(
         &d,
-        &[&LONG[..], &["--out", "o", "--max-time", "0.5s"]].concat(),
+        &[&endless[..], &["--out", "o", "--max-time", "0.5s"]].concat(),
     );
     assert_eq!(o.status.code(), Some(75), "{}", text(&o));
     assert!(text(&o).contains("--max-time: stopping"), "{}", text(&o));

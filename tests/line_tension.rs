@@ -124,13 +124,16 @@ fn boundary_growth(tau: f64, sweeps: usize) -> f64 {
 }
 
 /// The fluid membrane mixes the tagged nodes into the rest unless the line
-/// tension holds them together. Measured (seed 4): after 3000 sweeps the
-/// boundary of a free cap has grown 1.59×, at τ = 2 kT/l_min only 1.11×
-/// (thermal roughness of a held boundary); the limits sit between the two.
+/// tension holds them together. Measured (seed 4, with the blocked visit
+/// order of the node-ordered sweeps): after 6000 sweeps the boundary of a
+/// free cap has grown 1.40×, at τ = 2 kT/l_min only 1.11× (thermal roughness
+/// of a held boundary); the limits sit between the two. (With the old single
+/// shuffled order, 3000 sweeps gave 1.59× free; this seed's new chain was at
+/// 1.34× there, too close to the limit for one seed, hence the longer run.)
 #[test]
 fn line_tension_keeps_a_domain_compact() {
-    let free = boundary_growth(0.0, 3000);
-    let held = boundary_growth(2.0, 3000);
+    let free = boundary_growth(0.0, 6000);
+    let held = boundary_growth(2.0, 6000);
     assert!(free > 1.35, "free domain boundary grew only {free}×");
     assert!(held < 1.2, "held domain boundary grew {held}×");
 }
