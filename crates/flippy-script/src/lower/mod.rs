@@ -68,17 +68,17 @@
 //!
 //! A function goes through four stages, each in its own module:
 //!
-//! * [`frontend`] walks Rhai's internal AST (the only module that does, so a
+//! * `frontend` walks Rhai's internal AST (the only module that does, so a
 //!   change of the pinned `rhai` version touches only it) and builds the
-//!   typed tree, with [`typing`] typing the operators, properties, `params`
+//!   typed tree, with `typing` typing the operators, properties, `params`
 //!   reads and built-in calls;
-//! * [`ir`] is that typed tree (float, int and bool expressions, statements)
+//! * `ir` is that typed tree (float, int and bool expressions, statements)
 //!   and its constant-folding constructors;
-//! * [`builtins`] holds the operations both the folding and the evaluator
+//! * `builtins` holds the operations both the folding and the evaluator
 //!   apply (math functions, Rhai's comparisons and checked integer
 //!   arithmetic) and the mesh and node quantities, so folded and evaluated
 //!   results are the same;
-//! * [`codegen`] flattens the tree into the register program that [`vm`]
+//! * `codegen` flattens the tree into the register program that `vm`
 //!   executes.
 
 mod builtins;
