@@ -137,17 +137,12 @@ impl Checkpoint {
 
     /// Write atomically: a crash never leaves a half-written checkpoint.
     pub fn save(&self, path: &Path) -> Result<(), String> {
-        let text =
-            serde_json::to_string(self).map_err(|e| format!("cannot encode checkpoint: {e}"))?;
-        write_atomic(path, text.as_bytes())
-            .map_err(|e| format!("cannot write checkpoint {}: {e}", path.display()))
+        save_json(self, path)
     }
 
     /// Read and check a checkpoint file.
     pub fn load(path: &Path) -> Result<Checkpoint, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read checkpoint {}: {e}", path.display()))?;
-        Checkpoint::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+        Checkpoint::parse(&read_text(path)?).map_err(|e| format!("{}: {e}", path.display()))
     }
 
     /// Parse a checkpoint from text.
@@ -335,17 +330,12 @@ impl RunCheckpoint {
 
     /// Write atomically.
     pub fn save(&self, path: &Path) -> Result<(), String> {
-        let text =
-            serde_json::to_string(self).map_err(|e| format!("cannot encode checkpoint: {e}"))?;
-        write_atomic(path, text.as_bytes())
-            .map_err(|e| format!("cannot write checkpoint {}: {e}", path.display()))
+        save_json(self, path)
     }
 
     /// Read and check a run checkpoint file.
     pub fn load(path: &Path) -> Result<RunCheckpoint, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read checkpoint {}: {e}", path.display()))?;
-        RunCheckpoint::parse(&text).map_err(|e| format!("{}: {e}", path.display()))
+        RunCheckpoint::parse(&read_text(path)?).map_err(|e| format!("{}: {e}", path.display()))
     }
 
     /// Parse a run checkpoint; an updater checkpoint or an egg file is named
@@ -463,4 +453,18 @@ pub fn json_differences(
         }
         _ => {}
     }
+}
+
+/// Encode a checkpoint as JSON and write it atomically (both kinds of checkpoint).
+fn save_json<T: serde::Serialize>(value: &T, path: &Path) -> Result<(), String> {
+    let text =
+        serde_json::to_string(value).map_err(|e| format!("cannot encode checkpoint: {e}"))?;
+    write_atomic(path, text.as_bytes())
+        .map_err(|e| format!("cannot write checkpoint {}: {e}", path.display()))
+}
+
+/// A checkpoint file's text.
+fn read_text(path: &Path) -> Result<String, String> {
+    std::fs::read_to_string(path)
+        .map_err(|e| format!("cannot read checkpoint {}: {e}", path.display()))
 }
