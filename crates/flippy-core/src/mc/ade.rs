@@ -1,0 +1,68 @@
+//! The area-difference elasticity (ADE) bookkeeping of the updater: the
+//! running integrated mean curvature M, its change in an attempt, and
+//! settling it when the attempt is decided.
+
+use super::{Outcome, Updater};
+use crate::geometry::{mean_curvature, Membrane};
+use crate::mesh::Mesh;
+
+/// The updater's running integrated mean curvature for the ADE term, in the
+/// fixed point of [`mean_curvature`]: exact, so it always equals the
+/// from-scratch sum of the current mesh (a resumed run recomputes the same
+/// bits; nothing is checkpointed). Touched only when the energy has ADE.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct AdeTrack {
+    /// Membrane generation at which `q` was last known to be current.
+    token: Option<u64>,
+    /// M in fixed point.
+    q: mean_curvature::FixedM,
+    /// ΔM of the attempt in progress (added if it is accepted).
+    pending: Option<mean_curvature::FixedM>,
+}
+
+impl Updater {
+    /// The ADE change of an attempt whose fixed-point ΔM `dq` computes
+    /// (brings the running M up to date first if the membrane changed
+    /// outside the updater's moves and flips); remembered until
+    /// [`Updater::ade_settle`].
+    pub(super) fn ade_delta(&mut self, m: &Membrane, dq: impl FnOnce(&Mesh) -> i64) -> f64 {
+        let Some((a, a0)) = self.energy.ade_with_area() else {
+            return 0.0;
+        };
+        let a = *a;
+        if self.ade.token != Some(m.generation()) {
+            self.ade.q = mean_curvature::total_fixed(m.mesh());
+            self.ade.token = Some(m.generation());
+        }
+        let dq = dq(m.mesh());
+        self.ade.pending = Some(dq);
+        a.delta(
+            a0,
+            mean_curvature::fixed_to_m(self.ade.q),
+            mean_curvature::fixed_to_m(dq),
+        )
+    }
+
+    /// After an attempt whose ΔM was computed: add it if accepted, and mark
+    /// the running M current for the membrane as it is now (a rejection
+    /// leaves the mesh as it was, though its generation may have moved on).
+    #[inline]
+    pub(super) fn ade_settle(&mut self, m: &Membrane, out: Outcome) {
+        if let Some(dq) = self.ade.pending.take() {
+            if out == Outcome::Accepted {
+                self.ade.q += dq;
+            }
+            self.ade.token = Some(m.generation());
+        }
+    }
+
+    /// The running integrated mean curvature M the ADE term reads (from
+    /// scratch when no attempt has kept it yet).
+    pub fn ade_mean_curvature(&self, m: &Membrane) -> f64 {
+        if self.ade.token == Some(m.generation()) {
+            mean_curvature::fixed_to_m(self.ade.q)
+        } else {
+            mean_curvature::integrated_mean_curvature(m.mesh())
+        }
+    }
+}
