@@ -104,6 +104,53 @@ pub fn reduced_area_difference(m: f64, area: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// W = 2πᾱκ(M − M₀)²/A₀ and its change by hand, for both ways of giving
+    /// the target. M₀ = 20, ᾱ = 1.7, κ = 3, A₀ = 37: W(25) = 2π·1.7·3·25/37
+    /// = 255π/37 and W(25 − 7) − W(25) = 2π·5.1·(4 − 25)/37 = −214.2π/37.
+    /// Δa₀ = 1.2 on A₀ = 16π (R₀ = 2, so M₀ = 1.2·4πR₀ = 9.6π): W(10π) =
+    /// 2π·ᾱκ(0.4π)²/(16π) = 0.02π²ᾱκ.
+    #[test]
+    fn energy_and_change_by_hand() {
+        let close = |a: f64, b: f64, what: &str| {
+            assert!((a - b).abs() <= 1e-12 * b.abs(), "{what}: {a}, by hand {b}");
+        };
+        let mut ade = Ade {
+            kappa: 3.0,
+            alpha: 1.7,
+            target: AdeTarget::M0(20.0),
+            area: None,
+        };
+        close(ade.energy(37.0, 25.0), 255.0 * PI / 37.0, "W(M = 25)");
+        close(
+            ade.energy(37.0, 13.0),
+            2.0 * PI * 5.1 * 49.0 / 37.0,
+            "W(M = 13)",
+        );
+        close(
+            ade.delta(37.0, 25.0, -7.0),
+            -214.2 * PI / 37.0,
+            "W(18) − W(25)",
+        );
+        ade.target = AdeTarget::DeltaA0(1.2);
+        let a0 = 16.0 * PI;
+        close(ade.coefficients(a0).1, 9.6 * PI, "M₀ from Δa₀");
+        close(
+            ade.energy(a0, 10.0 * PI),
+            0.02 * PI * PI * 5.1,
+            "W(M = 10π)",
+        );
+        close(
+            ade.delta(a0, 10.0 * PI, 0.5 * PI),
+            2.0 * PI * 5.1 / a0 * (0.9 * PI * 0.9 * PI - 0.16 * PI * PI),
+            "W(10.5π) − W(10π)",
+        );
+        close(
+            reduced_area_difference(10.0 * PI, a0),
+            1.25,
+            "Δa = M/(4πR₀)",
+        );
+    }
+
     /// The reduced form: W/(8πκ) = πᾱ(Δa − Δa₀)² with Δa = M/(4πR₀).
     #[test]
     fn reduced_form_matches() {

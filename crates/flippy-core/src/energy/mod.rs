@@ -582,6 +582,129 @@ mod tests {
         }
     }
 
+    /// `a` equals the hand value `b` to rounding.
+    fn close(a: f64, b: f64, what: &str) {
+        assert!(
+            (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+            "{what}: {a}, by hand {b}"
+        );
+    }
+
+    /// k (X − t)² / t and its exact change, by hand, above and below the
+    /// target: k = 3, t = 2.5; X = 3.2 gives 3·0.7²/2.5 = 0.588, X = 1.9
+    /// gives 3·0.6²/2.5 = 0.432; from X = 3.2, dX = +0.3 (to 3.5: 1.2) is
+    /// +0.612 and dX = −0.9 (to 2.3: 0.048) is −0.54. The numbers are
+    /// chosen so that no arithmetic slip (a sign, /t dropped or applied as
+    /// ·t or mod t, a product made a sum) gives the same value.
+    #[test]
+    fn constraint_energy_and_change_by_hand() {
+        let c = Constraint {
+            k: 3.0,
+            target: 2.5,
+        };
+        close(c.energy(3.2), 0.588, "E(3.2)");
+        close(c.energy(1.9), 0.432, "E(1.9)");
+        close(c.energy(2.5), 0.0, "E(t)");
+        close(c.delta(3.2, 0.3), 0.612, "E(3.5) − E(3.2)");
+        close(c.delta(3.2, -0.9), -0.54, "E(2.3) − E(3.2)");
+        close(c.delta(1.9, 0.6), -0.432, "E(2.5) − E(1.9)");
+    }
+
+    /// Hand-made sums: A = 3.2, V = 1.2, Helfrich sum 10.
+    fn sums() -> Totals {
+        Totals {
+            area: 3.2,
+            volume: 1.2,
+            unit_bending: 9.0,
+            helfrich: 10.0,
+        }
+    }
+
+    /// Every global term: κ = 2, K_A = 3 (A_t = 2.5), K_V = 5 (V_t = 1.5),
+    /// σ = 0.7, ΔP = 0.4.
+    fn all_terms() -> Energy {
+        Energy {
+            kappa: Some(2.0),
+            area: Some(Constraint {
+                k: 3.0,
+                target: 2.5,
+            }),
+            volume: Some(Constraint {
+                k: 5.0,
+                target: 1.5,
+            }),
+            tension: Some(0.7),
+            pressure: Some(0.4),
+            ..Energy::default()
+        }
+    }
+
+    /// The global energy term by term and summed, by hand: κ·Σ½A|K − c0n̂|² =
+    /// 2·10 = 20 (the Helfrich sum, not the unit bending), K_A(A − A_t)²/A_t
+    /// = 0.588, K_V(V − V_t)²/V_t = 5·0.09/1.5 = 0.3, σA = 2.24, −ΔP V =
+    /// −0.48; together 22.648. A non-default bending scheme is evaluated
+    /// from the nodes, so the global part then leaves bending out.
+    #[test]
+    fn global_energy_by_hand() {
+        let t = sums();
+        let only = |f: &dyn Fn(&mut Energy)| {
+            let mut e = Energy::new();
+            f(&mut e);
+            e.global_energy(&t)
+        };
+        close(only(&|e| e.kappa = Some(2.0)), 20.0, "bending");
+        close(only(&|e| e.area = all_terms().area), 0.588, "area");
+        close(only(&|e| e.volume = all_terms().volume), 0.3, "volume");
+        close(only(&|e| e.tension = Some(0.7)), 2.24, "tension σA");
+        close(only(&|e| e.pressure = Some(0.4)), -0.48, "pressure −ΔP V");
+        close(all_terms().global_energy(&t), 22.648, "all terms");
+        let mut e = all_terms();
+        e.scheme = BendingScheme::Julicher;
+        close(e.global_energy(&t), 2.648, "all but bending (Jülicher)");
+    }
+
+    /// The change of the global energy when the sums move by dA = −0.3,
+    /// dV = 0.45, dHelfrich = 0.25 from those above, by hand: bending 0.5,
+    /// area 3·(−0.3)(1.4 − 0.3)/2.5 = −0.396, volume 5·0.45(−0.6 + 0.45)/1.5
+    /// = −0.225, tension −0.21, pressure −0.18; together −0.511. It must
+    /// also equal the difference of two global energies (to rounding).
+    #[test]
+    fn delta_global_by_hand() {
+        let t = sums();
+        let d = Totals {
+            area: -0.3,
+            volume: 0.45,
+            unit_bending: 0.1,
+            helfrich: 0.25,
+        };
+        let only = |f: &dyn Fn(&mut Energy)| {
+            let mut e = Energy::new();
+            f(&mut e);
+            e.delta_global(&t, &d)
+        };
+        close(only(&|e| e.kappa = Some(2.0)), 0.5, "bending");
+        close(only(&|e| e.area = all_terms().area), -0.396, "area");
+        close(only(&|e| e.volume = all_terms().volume), -0.225, "volume");
+        close(only(&|e| e.tension = Some(0.7)), -0.21, "tension");
+        close(only(&|e| e.pressure = Some(0.4)), -0.18, "pressure");
+        let e = all_terms();
+        close(e.delta_global(&t, &d), -0.511, "all terms");
+        let after = Totals {
+            area: t.area + d.area,
+            volume: t.volume + d.volume,
+            unit_bending: t.unit_bending + d.unit_bending,
+            helfrich: t.helfrich + d.helfrich,
+        };
+        close(
+            e.delta_global(&t, &d),
+            e.global_energy(&after) - e.global_energy(&t),
+            "ΔE = E(after) − E(before)",
+        );
+        let mut j = all_terms();
+        j.scheme = BendingScheme::Julicher;
+        close(j.delta_global(&t, &d), -1.011, "all but bending (Jülicher)");
+    }
+
     #[test]
     fn impossible_parameters_are_named() {
         let with = |f: &dyn Fn(&mut Energy)| {

@@ -1210,6 +1210,106 @@ mod tests {
         (m, mc)
     }
 
+    /// How often `metropolis(de, h)` accepts in `n` calls, and whether the
+    /// calls that could not refuse left the RNG untouched.
+    fn acceptance(mc: &mut Updater, de: f64, h: f64, n: u32) -> (f64, bool) {
+        let mut hits = 0u32;
+        let mut certain_drew = false;
+        for _ in 0..n {
+            let before = mc.rng.clone();
+            let ok = mc.metropolis(de, h);
+            hits += ok as u32;
+            certain_drew |= ok && mc.rng != before && exact_p(mc.params.kt, de, h) >= 1.0;
+        }
+        (hits as f64 / n as f64, certain_drew)
+    }
+
+    /// The acceptance probability min(1, e^(−ΔE/kT)·h) of the Metropolis–
+    /// Hastings rule, written out here independently of the updater.
+    fn exact_p(kt: f64, de: f64, h: f64) -> f64 {
+        if kt == 0.0 {
+            return if de <= 0.0 { 1.0 } else { 0.0 };
+        }
+        (h * (-de / kt).exp()).min(1.0)
+    }
+
+    /// The acceptance rule itself against the exact probability at kT =
+    /// 0.4, 1 and 2.5, uphill and downhill, with Hastings factors below and
+    /// above 1 (RandomNeighbour flips carry them): 2·10⁵ calls per case, the
+    /// frequency within 5 binomial standard errors (≤ 0.0056) of
+    /// min(1, e^(−ΔE/kT)·h). Certain acceptances (w ≥ 1, including the fast
+    /// path ΔE ≤ 0 with h ≥ 1) must accept every time and draw no uniform,
+    /// so that trajectories do not depend on how the certainty was found.
+    /// The cases are chosen so that −ΔE/kT and −ΔE·kT differ (a rule that
+    /// drops or squares kT fails at 0.4 and 2.5), ΔE/kT differs from
+    /// ΔE mod kT, and every factor h ≠ 1 changes the answer.
+    #[test]
+    fn metropolis_accepts_with_the_exact_probability() {
+        let (_, mut mc) = updater(3);
+        let n = 200_000;
+        let cases = [
+            (0.3, 1.0),
+            (1.1, 1.0),
+            (2.3, 1.0),
+            (0.7, 0.5),
+            (0.6, 1.7),
+            (-0.2, 0.5),
+            (0.0, 0.6),
+            (-0.5, 0.3),
+            (-0.3, 1.0),
+            (-0.3, 1.5),
+            (0.0, 1.0),
+            (0.1, 2.5),
+        ];
+        for kt in [0.4, 1.0, 2.5] {
+            mc.params.kt = kt;
+            for &(de, h) in &cases {
+                let p = exact_p(kt, de, h);
+                let (f, drew) = acceptance(&mut mc, de, h, n);
+                if p >= 1.0 {
+                    assert_eq!(f, 1.0, "kT = {kt}, ΔE = {de}, h = {h}: p = 1");
+                    assert!(
+                        !drew,
+                        "kT = {kt}, ΔE = {de}, h = {h}: a certain accept drew"
+                    );
+                } else {
+                    let se = (p * (1.0 - p) / n as f64).sqrt();
+                    assert!(
+                        (f - p).abs() < 5.0 * se,
+                        "kT = {kt}, ΔE = {de}, h = {h}: accepted {f}, exact {p} (±{se})"
+                    );
+                }
+            }
+        }
+    }
+
+    /// At kT = 0 the rule is a zero-temperature descent: ΔE ≤ 0 accepted,
+    /// anything uphill refused however small, with no draw and whatever the
+    /// Hastings factor; a NaN ΔE is refused at every temperature.
+    #[test]
+    fn metropolis_at_zero_temperature_and_on_nan() {
+        let (_, mut mc) = updater(3);
+        mc.params.kt = 0.0;
+        let start = mc.rng.clone();
+        for (de, h, want) in [
+            (-1.0, 1.0, true),
+            (-1e-300, 0.2, true),
+            (0.0, 0.5, true),
+            (1e-300, 1.0, false),
+            (1e-3, 50.0, false),
+            (f64::INFINITY, 1.0, false),
+        ] {
+            assert_eq!(mc.metropolis(de, h), want, "kT = 0, ΔE = {de}, h = {h}");
+        }
+        assert!(mc.rng == start, "kT = 0 draws no uniform");
+        for kt in [0.0, 0.4, 1.0] {
+            mc.params.kt = kt;
+            for h in [0.5, 1.0, 2.0] {
+                assert!(!mc.metropolis(f64::NAN, h), "kT = {kt}: NaN accepted");
+            }
+        }
+    }
+
     /// A sweep's order visits every kept node once, block by block: each
     /// run of `VISIT_BLOCK` visits is one chunk of the layout.
     #[test]
