@@ -99,6 +99,40 @@ fn minima_lie_just_below_spheroids_of_the_same_reduced_volume() {
     }
 }
 
+/// Reduced volume v = 6√π V / A^{3/2} of the spheroid with semi-axes 1, 1, c.
+fn spheroid_v(c: f64) -> f64 {
+    6.0 * PI.sqrt() * spheroid_volume(1.0, c) / spheroid_area(1.0, c).powf(1.5)
+}
+
+/// Reduced bending energy e = E/(8πκ) of the spheroid of reduced volume `v`
+/// (prolate c > 1 or oblate c < 1), found by bisection in c.
+fn spheroid_energy_at(v: f64, prolate: bool) -> f64 {
+    let (mut lo, mut hi) = if prolate { (1.0, 20.0) } else { (0.02, 1.0) };
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        // v falls away from 1 on both sides of the sphere.
+        let mid_is_rounder = spheroid_v(mid) > v;
+        if mid_is_rounder == prolate {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let c = 0.5 * (lo + hi);
+    assert!((spheroid_v(c) - v).abs() < 1e-12, "spheroid at v = {v}");
+    spheroid_bending_energy(1.0, c) / (8.0 * PI)
+}
+
+/// The recorded values (1.38744043 prolate at v = 0.8, 1.95568027 oblate at
+/// v = 0.6) are this solver's own output, kept to 1e-7 so that a change of
+/// the solver shows. Seifert, Berndl & Lipowsky, Phys. Rev. A 44, 1182 (1991)
+/// give these energies as curves, not as numbers, so the
+/// checks against something independent of the solver are: the other
+/// parametrization (a polygon, a different discretisation and optimiser)
+/// to 1e-5; the exact bounds 1 < e (Willmore: the sphere is the only minimum
+/// of ∫H² dA) and e < the spheroid of the same reduced volume (an admissible
+/// contour, its energy from a 1-D quadrature of the analytic surface: 1.505
+/// and 3.117 here); and the branch crossings of the same paper (tests below).
 #[test]
 fn parametrizations_agree_and_match_the_recorded_values() {
     for (v, b, recorded) in [
@@ -110,6 +144,11 @@ fn parametrizations_agree_and_match_the_recorded_values() {
         assert!(
             (spectral - polygon).abs() < 1e-5 * spectral,
             "{b} at v = {v}: {spectral} vs {polygon}"
+        );
+        let bound = spheroid_energy_at(v, b == Branch::Prolate);
+        assert!(
+            1.0 < spectral && spectral < bound,
+            "{b} at v = {v}: e = {spectral}, spheroid {bound}"
         );
         assert!((spectral - recorded).abs() < 1e-7, "{b}: {spectral}");
     }
@@ -138,7 +177,9 @@ fn energy_converges_as_resolution_doubles() {
 
 #[test]
 fn prolate_and_oblate_energies_cross_near_0_652() {
-    // Seifert et al. 1991 quote 0.652; this solver gives 0.65108.
+    // Independent value: Seifert, Berndl & Lipowsky, Phys. Rev. A 44, 1182 (1991),
+    // v ≈ 0.652 for the prolate/oblate transition of the spontaneous-curvature
+    // model at c0 = 0 (tolerance 0.005); this solver gives 0.65108.
     let v = branch_crossing(Branch::Prolate, Branch::Oblate, 0.62, 0.68, 16).unwrap();
     assert!((v - 0.652).abs() < 0.005, "crossing at {v}");
     assert!((v - 0.651_08).abs() < 1e-4, "crossing moved to {v}");
@@ -149,7 +190,9 @@ fn prolate_and_oblate_energies_cross_near_0_652() {
 
 #[test]
 fn stomatocyte_and_oblate_energies_cross_near_0_592() {
-    // Seifert et al. 1991 quote 0.592; this solver gives 0.59118.
+    // Independent value: Seifert, Berndl & Lipowsky, Phys. Rev. A 44, 1182 (1991),
+    // v ≈ 0.59 for the oblate/stomatocyte transition (quoted as 0.591–0.592;
+    // tolerance 0.005 covers both); this solver gives 0.59118.
     let v = branch_crossing(Branch::Stomatocyte, Branch::Oblate, 0.56, 0.62, 32).unwrap();
     assert!((v - 0.592).abs() < 0.005, "crossing at {v}");
     assert!((v - 0.591_18).abs() < 1e-4, "crossing moved to {v}");
