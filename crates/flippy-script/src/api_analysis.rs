@@ -4,7 +4,7 @@
 use super::convert::{err, lift, number, to_array, Params, SResult};
 use super::handles::{McHandle, MeshHandle};
 use super::Ctx;
-use crate::analysis::{axisymmetric, shape, spectrum, spheroid, stats};
+use flippy_analysis::{axisymmetric, shape, spectrum, spheroid, stats};
 use rhai::{Array, Dynamic, Engine, Map, INT};
 use std::rc::Rc;
 
@@ -81,7 +81,7 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
                 return err(format!("vesicle_modes: l_max must be 2..=40, got {l_max}"));
             }
             let m = mesh.read()?;
-            if m.mesh().boundary() != crate::mesh::Boundary::Closed {
+            if m.mesh().boundary() != flippy_core::mesh::Boundary::Closed {
                 return err("vesicle_modes: needs a closed (vesicle) mesh");
             }
             let pts: Vec<[f64; 3]> = m

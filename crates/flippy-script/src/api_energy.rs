@@ -4,11 +4,11 @@
 use super::convert::{err, lift, node_list, vec3, Params, SResult};
 use super::handles::{EnergySpec, MeshHandle, UserSpec};
 use super::Ctx;
-use crate::energy::{
+use flippy_core::energy::{
     Ade, AdeTarget, BendingScheme, Constraint, Elastic, Energy, External, Gaussian, LineTension,
     Particle, ParticleAxes,
 };
-use crate::mc::UserEnergyForm;
+use flippy_core::mc::UserEnergyForm;
 use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext};
 use std::rc::Rc;
 

@@ -6,9 +6,10 @@
 use super::convert::{err, lift, number, type_name, Params, SResult};
 use super::handles::{McHandle, MeshHandle};
 use super::Ctx;
-use crate::geometry::Membrane;
-use crate::io::{atomic::write_atomic, checkpoint, csv::CsvTrace, obj, ply, render, repair, vtk};
-use crate::mesh::{rings_from_triangles, Boundary, Mesh, Vec3};
+use flippy_core::geometry::Membrane;
+use flippy_core::mesh::{rings_from_triangles, Boundary, Mesh, Vec3};
+use flippy_io::{atomic::write_atomic, checkpoint, csv::CsvTrace, obj, ply, repair, vtk};
+use flippy_plot::render;
 use rhai::{Engine, Map};
 use std::cell::RefCell;
 use std::path::Path;
@@ -57,7 +58,7 @@ pub fn render_png(
     });
     // Particles as grey spheres (NaN colour) drawn with the membrane.
     for &(c, r) in spheres {
-        let s = crate::mesh::icosphere(6, r).map_err(|e| e.to_string())?;
+        let s = flippy_core::mesh::icosphere(6, r).map_err(|e| e.to_string())?;
         let base = pos.len() as u32;
         pos.extend(
             s.positions()
@@ -384,11 +385,11 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
                 // Views relative to the shape: "side" looks along an axis of the
                 // largest extent, so a disc is seen edge-on; "top" along the smallest.
                 Some("side") => {
-                    let a = crate::analysis::shape::principal_axes(&*m.read()?).axes[1];
+                    let a = flippy_analysis::shape::principal_axes(&*m.read()?).axes[1];
                     render::View::Direction([a.x, a.y, a.z])
                 }
                 Some("top") => {
-                    let a = crate::analysis::shape::principal_axes(&*m.read()?).axes[0];
+                    let a = flippy_analysis::shape::principal_axes(&*m.read()?).axes[0];
                     render::View::Direction([a.x, a.y, a.z])
                 }
                 Some(v) => lift(
@@ -415,7 +416,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             let p = Params::new("cross_section", opts, &["normal", "offset", "title"])?;
             // Default plane: through the centroid, containing the shape's axis of
             // smallest extent (a discocyte's symmetry axis), so the cut shows its profile.
-            let axes = crate::analysis::shape::principal_axes(&*m.read()?);
+            let axes = flippy_analysis::shape::principal_axes(&*m.read()?);
             let normal = match p.get("normal") {
                 Some(v) => super::convert::vec3(v, "cross_section: `normal`")?,
                 None => axes.axes[1].into(),

@@ -3,9 +3,9 @@
 use super::convert::{err, lift, number, to_array, SResult};
 use super::handles::{MeshHandle, MeshView, NodeView};
 use super::Ctx;
-use crate::energy::{bending_energy, BendingScheme};
-use crate::geometry::Membrane;
-use crate::mesh::{self, Boundary, Vec3};
+use flippy_core::energy::{bending_energy, BendingScheme};
+use flippy_core::geometry::Membrane;
+use flippy_core::mesh::{self, Boundary, Vec3};
 use rhai::{Array, Dynamic, Engine, FnPtr, NativeCallContext, INT};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -117,7 +117,7 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
             });
             engine.register_get("delta_a", |m: &mut $t| -> SResult<f64> {
                 $get(m, |m: &Membrane| -> SResult<f64> {
-                    Ok(crate::energy::reduced_area_difference(
+                    Ok(flippy_core::energy::reduced_area_difference(
                         mean_curvature_of(m)?,
                         m.area(),
                     ))
@@ -138,15 +138,13 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
     }
     /// M = ½ Σ l_e θ_e from scratch (every ring closed).
     fn mean_curvature_of(m: &Membrane) -> SResult<f64> {
-        if !crate::geometry::mean_curvature::supports(m.mesh()) {
+        if !flippy_core::geometry::mean_curvature::supports(m.mesh()) {
             return err(
                 "integrated_mean_curvature: a framed patch's rim edges have one \
                         triangle, so M is not defined; use a closed mesh or a periodic patch",
             );
         }
-        Ok(crate::geometry::mean_curvature::integrated_mean_curvature(
-            m.mesh(),
-        ))
+        Ok(flippy_core::geometry::mean_curvature::integrated_mean_curvature(m.mesh()))
     }
     // Both return a Result: the script's mesh can be in use by an updater
     // (see `MeshHandle::read`); a view never is.
@@ -187,7 +185,7 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
         }
     });
     engine.register_fn("self_intersections", |m: &mut MeshHandle| -> SResult<INT> {
-        let found = crate::analysis::intersect::self_intersections(m.read()?.mesh());
+        let found = flippy_analysis::intersect::self_intersections(m.read()?.mesh());
         Ok(lift(found)?.count() as INT)
     });
     engine.register_fn(

@@ -55,7 +55,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
         }
         let text = serde_json::to_string_pretty(&*r).map_err(|e| e.to_string())? + "\n";
         let path = c.out_path(REPORT_FILE);
-        match crate::io::atomic::write_atomic(&path, text.as_bytes()) {
+        match flippy_io::atomic::write_atomic(&path, text.as_bytes()) {
             Ok(()) => Ok(()),
             Err(e) => err(format!("report: cannot write {}: {e}", path.display())),
         }

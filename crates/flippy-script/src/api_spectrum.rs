@@ -12,10 +12,10 @@
 
 use super::convert::{err, Params, SResult};
 use super::handles::MeshHandle;
-use crate::analysis::planar_run::{mesh_height_spectrum, HeightWeights};
-use crate::analysis::spectrum::{fit_kappa_sigma, mean_lattice_spacing, RadialBin, Wavenumber};
-use crate::analysis::stats::{block_average, integrated_autocorrelation_time};
-use crate::mesh::Boundary;
+use flippy_analysis::spectrum::{fit_kappa_sigma, mean_lattice_spacing, RadialBin, Wavenumber};
+use flippy_analysis::stats::{block_average, integrated_autocorrelation_time};
+use flippy_core::mesh::Boundary;
+use flippy_experiments::planar_run::{mesh_height_spectrum, HeightWeights};
 use rhai::{Array, Dynamic, Engine, Map, INT};
 use std::cell::RefCell;
 use std::rc::Rc;

@@ -4,8 +4,8 @@
 
 use super::convert::{err, to_array, SResult};
 use super::handles::{McHandle, McState};
-use crate::energy::Particle;
-use crate::geometry::Membrane;
+use flippy_core::energy::Particle;
+use flippy_core::geometry::Membrane;
 use rhai::{Dynamic, Engine, Map, INT};
 
 /// Run `f` on particle `k` of the updater's scene and its membrane.

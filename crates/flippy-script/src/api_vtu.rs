@@ -12,9 +12,9 @@
 use super::convert::{err, lift, Params, SResult};
 use super::handles::{McHandle, McState, MeshHandle};
 use super::Ctx;
-use crate::geometry::Membrane;
-use crate::io::atomic::write_atomic;
-use crate::io::vtu::{parse_pvd, pvd_string, vtu_string, PvdEntry};
+use flippy_core::geometry::Membrane;
+use flippy_io::atomic::write_atomic;
+use flippy_io::vtu::{parse_pvd, pvd_string, vtu_string, PvdEntry};
 use rhai::{Engine, Map};
 use std::cell::RefCell;
 use std::path::{Path, PathBuf};

@@ -2,9 +2,9 @@
 //! copied node views, energies, and the temporary mesh view a user energy sees.
 
 use super::convert::{err, SResult};
-use crate::energy::Energy;
-use crate::geometry::Membrane;
-use crate::mc::{Updater, UserEnergyForm};
+use flippy_core::energy::Energy;
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{Updater, UserEnergyForm};
 use rhai::{Dynamic, FnPtr};
 use std::cell::{Cell, Ref, RefCell, RefMut};
 use std::rc::Rc;

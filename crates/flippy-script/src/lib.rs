@@ -33,17 +33,6 @@ pub mod replay;
 pub mod sandbox;
 pub mod user;
 
-// The modules were written as parts of one crate (`crate::mesh::…`,
-// `crate::io::…`); these private aliases keep those paths valid.
-use flippy_core::{energy, geometry, mc, mesh, spatial};
-mod io {
-    pub use flippy_io::*;
-    pub use flippy_plot::render;
-}
-mod analysis {
-    pub use flippy_analysis::*;
-    pub use flippy_experiments::planar_run;
-}
 /// One-line description of an energy's terms (as its `to_string`).
 pub use api_energy::describe as describe_energy;
 
@@ -365,7 +354,7 @@ impl ScriptHost {
             resume_error: RefCell::new(None),
         });
         if let Some(path) = &ctx.opts.resume {
-            match crate::io::checkpoint::RunCheckpoint::load(path) {
+            match flippy_io::checkpoint::RunCheckpoint::load(path) {
                 Ok(plan) => ctx.run.borrow_mut().start_replay(plan),
                 Err(e) => *ctx.resume_error.borrow_mut() = Some(e),
             }

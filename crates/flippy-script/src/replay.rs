@@ -21,7 +21,7 @@
 //! same point again, and then continues exactly as the uninterrupted run.
 
 use super::handles::{McHandle, McState};
-use crate::io::checkpoint::{
+use flippy_io::checkpoint::{
     Checkpoint, ParamChange, RunCheckpoint, RunIdentity, UpdaterOrigin, UpdaterRecord,
     RUN_CHECKPOINT_FORMAT, RUN_CHECKPOINT_VERSION,
 };
@@ -106,7 +106,7 @@ impl RunLog {
         self.writer = plan.writer;
         self.replaying = true;
         self.plan = Some(plan);
-        crate::io::atomic::hold_outputs(true);
+        flippy_io::atomic::hold_outputs(true);
     }
 
     /// Whether a resumed run has not yet reached its checkpoint (prints and
@@ -201,7 +201,7 @@ impl RunLog {
         }
         if k == self.writer && self.replaying {
             self.replaying = false;
-            crate::io::atomic::hold_outputs(false);
+            flippy_io::atomic::hold_outputs(false);
         }
         state
     }
@@ -399,7 +399,7 @@ impl Drop for RunLog {
         // A run that ends (or fails) while replaying must not leave this
         // thread's writes held for whatever runs next on it.
         if self.replaying {
-            crate::io::atomic::hold_outputs(false);
+            flippy_io::atomic::hold_outputs(false);
         }
     }
 }

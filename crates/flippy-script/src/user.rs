@@ -2,8 +2,8 @@
 //! lets the updater call a script function `(node, mesh, params)`.
 
 use super::handles::{MeshView, NodeView, UserSpec};
-use crate::geometry::Membrane;
-use crate::mc::{UserEnergy, UserEnergyForm};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{UserEnergy, UserEnergyForm};
 use rhai::{Dynamic, NativeCallContext};
 
 /// Calls the user's script function through the current native call context

@@ -5,11 +5,11 @@
 use super::resume::install;
 use crate::convert::{err, lift, Params, SResult};
 use crate::handles::{EnergySpec, McHandle, McState, MeshHandle};
-use crate::io::checkpoint::UpdaterOrigin;
-use crate::mc::{BondRule, FlipMode, McParams, MoveShape, Updater};
-use crate::mesh::Mesh;
-use crate::spatial::{self, CellList};
 use crate::{lower, Ctx};
+use flippy_core::mc::{BondRule, FlipMode, McParams, MoveShape, Updater};
+use flippy_core::mesh::Mesh;
+use flippy_core::spatial::{self, CellList};
+use flippy_io::checkpoint::UpdaterOrigin;
 use rhai::{Map, NativeCallContext};
 use std::cell::RefCell;
 use std::rc::Rc;
@@ -135,7 +135,7 @@ pub(super) fn new_state(
         // The check keeps a clean surface clean; it cannot undo a start that
         // already passes through itself.
         let found = lift(
-            crate::analysis::intersect::self_intersections(m.mesh())
+            flippy_analysis::intersect::self_intersections(m.mesh())
                 .map_err(|e| format!("metropolis: strict_self_avoidance: {e}")),
         )?;
         if let Some(&[a, b]) = found.pairs.first() {

@@ -13,10 +13,10 @@ use super::convert::{err, lift, to_array, vec3, SResult};
 use super::handles::{EnergySpec, McHandle, MeshHandle, TraceRow, UserSpec};
 use super::user::InterpretedEnergy;
 use super::{take_stop, Ctx, Stopped};
-use crate::geometry::Membrane;
-use crate::mc::{KindStats, Outcome, Updater, UserRef};
-use crate::mesh::Vec3;
 use create::{new_state, parse_params, register_state};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{KindStats, Outcome, Updater, UserRef};
+use flippy_core::mesh::Vec3;
 use resume::{advance, log_change, resume_into, skipped, sweeps_of};
 use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext, Position, INT};
 use std::path::Path;
@@ -269,7 +269,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_get("box", |mc: &mut McHandle| -> SResult<rhai::Array> {
         let b = mc.read()?.mesh.borrow().mesh().boundary();
         match b {
-            crate::mesh::Boundary::Periodic { lx, ly } => Ok(to_array(&[lx, ly])),
+            flippy_core::mesh::Boundary::Periodic { lx, ly } => Ok(to_array(&[lx, ly])),
             _ => err("mc.box: only a periodic patch has a box"),
         }
     });

@@ -6,10 +6,10 @@
 use super::create::{new_state, register_state};
 use crate::convert::{err, lift, SResult};
 use crate::handles::{EnergySpec, McHandle, McState, MeshHandle};
-use crate::io::checkpoint::Checkpoint;
-use crate::mc::Updater;
 use crate::replay::Advance;
 use crate::Ctx;
+use flippy_core::mc::Updater;
+use flippy_io::checkpoint::Checkpoint;
 use rhai::NativeCallContext;
 use std::path::Path;
 
@@ -30,7 +30,7 @@ pub(super) fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> 
     // centres are state and come from the checkpoint; nothing else may differ.
     if !ck.energy.same_up_to_particle_centers(&st.updater.energy) {
         let mut diffs = Vec::new();
-        crate::io::checkpoint::json_differences(
+        flippy_io::checkpoint::json_differences(
             "energy",
             &serde_json::to_value(&ck.energy).unwrap_or_default(),
             &serde_json::to_value(&st.updater.energy).unwrap_or_default(),
@@ -115,10 +115,10 @@ pub(super) fn log_change(ctx: &Ctx, mc: &McHandle, name: &str, value: f64) -> SR
 /// energy and the script's, as `term.parameter: value in the checkpoint,
 /// value now` (mobile particles' centres are state, not a difference).
 pub(crate) fn energy_differences(
-    saved: &crate::energy::Energy,
-    now: &crate::energy::Energy,
+    saved: &flippy_core::energy::Energy,
+    now: &flippy_core::energy::Energy,
 ) -> Vec<String> {
-    let json = |e: &crate::energy::Energy| {
+    let json = |e: &flippy_core::energy::Energy| {
         let mut e = e.clone();
         for q in e.particles.iter_mut().filter(|q| q.mobile()) {
             q.center = [0.0; 3];
@@ -126,7 +126,7 @@ pub(crate) fn energy_differences(
         serde_json::to_value(e).unwrap_or_default()
     };
     let mut out = Vec::new();
-    crate::io::checkpoint::json_differences("", &json(saved), &json(now), &mut out);
+    flippy_io::checkpoint::json_differences("", &json(saved), &json(now), &mut out);
     out
 }
 

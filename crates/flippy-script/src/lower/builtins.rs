@@ -6,7 +6,7 @@
 //! both apply these, so a folded subtree has the value the evaluator would
 //! have computed.
 
-use crate::geometry::Membrane;
+use flippy_core::geometry::Membrane;
 use rhai::INT;
 
 /// Float-valued mesh quantities.

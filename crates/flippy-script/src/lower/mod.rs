@@ -88,9 +88,9 @@ mod ir;
 mod typing;
 mod vm;
 
-use crate::geometry::Membrane;
 use crate::handles::UserSpec;
-use crate::mc::{UserEnergy, UserEnergyForm};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{UserEnergy, UserEnergyForm};
 use rhai::{NativeCallContext, INT};
 use vm::{execute, Op, RegisterFile, RuntimeError};
 

@@ -5,7 +5,7 @@ use super::builtins::{
     mesh_quantity, node_quantity, BoolBitOp, Comparison, FloatFn1, FloatFn2, FloatPredicate,
     FloatToInt, IntBinOp, IntPredicate, IntUnOp, MeshQuantity, NodeQuantity,
 };
-use crate::geometry::Membrane;
+use flippy_core::geometry::Membrane;
 use rhai::INT;
 
 /// A register: an index into the float, int or bool register file (locals,
