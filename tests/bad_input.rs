@@ -946,7 +946,7 @@ fn library_readers_return_errors() {
     for (kind, text, fragment) in cases {
         let msg = match kind {
             "egg" => parse_egg(&text).err().map(|e| e.to_string()),
-            "checkpoint" => Checkpoint::parse(&text).err(),
+            "checkpoint" => Checkpoint::parse(&text).err().map(|e| e.to_string()),
             "obj" => parse_obj(&text).err().map(|e| e.to_string()),
             _ => parse_ply(&text).err().map(|e| e.to_string()),
         };

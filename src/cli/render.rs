@@ -40,11 +40,15 @@ pub fn output_names(dir: &Path, stem: &str) -> (PathBuf, PathBuf) {
 /// the exit code.
 pub fn render(egg: &Path, view: &str, out: Option<PathBuf>, repair: bool) -> i32 {
     let loaded = if repair {
-        load_egg_repaired(egg).map(|(_, report)| {
-            println!("{}: {}", egg.display(), describe(&report));
-        })
+        load_egg_repaired(egg)
+            .map(|(_, report)| {
+                println!("{}: {}", egg.display(), describe(&report));
+            })
+            .map_err(|e| e.to_string())
     } else {
-        load_egg(egg).map(|_| ()).map_err(|e| with_hint(&e))
+        load_egg(egg)
+            .map(|_| ())
+            .map_err(|e| with_hint(&e.to_string()))
     };
     if let Err(e) = loaded {
         eprintln!("error: {e}");

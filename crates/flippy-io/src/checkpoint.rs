@@ -8,12 +8,185 @@
 //! `step` changes the script applied. Files are written atomically.
 
 use super::atomic::write_atomic;
+use super::egg::EggError;
 use super::egg::{egg_to_json, parse_egg, Egg, EggNode};
 use flippy_core::energy::Energy;
 use flippy_core::geometry::{Membrane, Totals};
 use flippy_core::mc::{McParams, UpdaterState};
-use flippy_core::mesh::{Boundary, Mesh, Vec3};
-use std::path::Path;
+use flippy_core::mesh::{Boundary, Mesh, MeshError, Vec3};
+use std::path::{Path, PathBuf};
+
+/// A problem reading, checking or writing an egg file or a checkpoint. Its
+/// `Display` is the message the user sees (naming the file where there is one).
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// A node's position is not a coordinate the mesh accepts.
+    #[error("node {node}, field `pos`: {reason}")]
+    BadPosition {
+        /// The node.
+        node: usize,
+        /// Why the coordinate is refused.
+        reason: String,
+    },
+    /// The rings do not make a valid mesh.
+    #[error("invalid mesh: {0}")]
+    InvalidMesh(#[source] MeshError),
+    /// The rings could not be repaired.
+    #[error("{0}")]
+    RingRepair(String),
+    /// The egg text is malformed.
+    #[error(transparent)]
+    Egg(#[from] EggError),
+    /// The egg inside a checkpoint is malformed.
+    #[error("checkpoint egg: {0}")]
+    CheckpointEgg(#[source] EggError),
+    /// An egg file could not be read.
+    #[error("cannot read {}: {source}", .path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// An egg file could not be written.
+    #[error("cannot write {}: {source}", .path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A checkpoint file could not be read.
+    #[error("cannot read checkpoint {}: {source}", .path.display())]
+    ReadCheckpoint {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A checkpoint file could not be written.
+    #[error("cannot write checkpoint {}: {source}", .path.display())]
+    WriteCheckpoint {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The state could not be encoded as JSON.
+    #[error("cannot encode checkpoint: {0}")]
+    Encode(#[source] serde_json::Error),
+    /// A problem found in a file, named with its path.
+    #[error("{}: {source}", .path.display())]
+    InFile {
+        /// The file.
+        path: PathBuf,
+        /// The problem.
+        source: Box<CheckpointError>,
+    },
+    /// The JSON ends early.
+    #[error("truncated checkpoint (line {line}, column {column}): {source}")]
+    Truncated {
+        /// The 1-based line where the text ends.
+        line: usize,
+        /// The column there.
+        column: usize,
+        /// The parser's report.
+        source: serde_json::Error,
+    },
+    /// The JSON is malformed or does not have a checkpoint's fields.
+    #[error("corrupt checkpoint: {0}")]
+    Corrupt(#[source] serde_json::Error),
+    /// The `format` field names something else.
+    #[error("not a flippy checkpoint (format `{0}`)")]
+    NotACheckpoint(String),
+    /// The file has no `format` field.
+    #[error("not a flippy checkpoint (it has no `format` field)")]
+    NoFormat,
+    /// An updater checkpoint's version this build does not read.
+    #[error(
+        "checkpoint version {0} is not supported (this flippy reads version {CHECKPOINT_VERSION})"
+    )]
+    UnsupportedVersion(u32),
+    /// A run checkpoint's version this build does not read (as written, or
+    /// `(none)`).
+    #[error("run checkpoint version {0} is not supported (this flippy reads version {RUN_CHECKPOINT_VERSION})")]
+    UnsupportedRunVersion(String),
+    /// The checkpoint's surface kind and its egg's disagree.
+    #[error(
+        "checkpoint says the surface is {claimed:?} but its egg describes a {found:?} surface"
+    )]
+    BoundaryMismatch {
+        /// What the checkpoint says.
+        claimed: Boundary,
+        /// What the egg's rings describe.
+        found: Boundary,
+    },
+    /// The c0 array does not have one value per node.
+    #[error("checkpoint has {values} c0 values for {nodes} nodes")]
+    C0Count {
+        /// Values in the checkpoint.
+        values: usize,
+        /// Nodes of its egg.
+        nodes: usize,
+    },
+    /// An updater checkpoint given where a run checkpoint is needed.
+    #[error(
+        "this is an updater checkpoint (written by `checkpoint(mc, path)`), not a run checkpoint: \
+         --resume needs one written by --checkpoint-every or an interrupt; load this one in the script with \
+         `resume(mesh, energy, path)`"
+    )]
+    UpdaterCheckpoint,
+    /// An egg file given where a run checkpoint is needed.
+    #[error(
+        "this is an egg file (a membrane), not a checkpoint: load it in the script with \
+         `load_egg(path)`"
+    )]
+    EggFile,
+    /// The run checkpoint names an updater it does not have.
+    #[error("corrupt checkpoint: it was taken at updater {writer} of {count}")]
+    WriterOutOfRange {
+        /// The writer, 1-based.
+        writer: usize,
+        /// Updaters in the checkpoint.
+        count: usize,
+    },
+    /// An updater's sweep count and its state's disagree.
+    #[error("corrupt checkpoint: updater {updater} is at sweep {sweeps} but its state at sweep {state_sweeps}")]
+    SweepMismatch {
+        /// The updater, 1-based.
+        updater: usize,
+        /// Its recorded sweep count.
+        sweeps: u64,
+        /// Its state's sweep count.
+        state_sweeps: u64,
+    },
+    /// The updater the checkpoint was taken at has no state.
+    #[error("corrupt checkpoint: the updater it was taken at has no state")]
+    WriterWithoutState,
+}
+
+impl CheckpointError {
+    /// This problem, named with the file it was found in.
+    pub fn in_file(self, path: &Path) -> CheckpointError {
+        CheckpointError::InFile {
+            path: path.to_path_buf(),
+            source: Box::new(self),
+        }
+    }
+
+    /// A JSON parse error: truncated (ends early) or corrupt.
+    fn json(e: serde_json::Error) -> CheckpointError {
+        if e.is_eof() {
+            CheckpointError::Truncated {
+                line: e.line(),
+                column: e.column(),
+                source: e,
+            }
+        } else {
+            CheckpointError::Corrupt(e)
+        }
+    }
+}
 
 /// Egg nodes of a membrane (the C++ flippy's layout and sign convention: its
 /// `curvature_vec` points inward, i.e. it is −K in ours).
@@ -38,12 +211,15 @@ pub fn membrane_to_egg(m: &Membrane) -> Vec<EggNode> {
 /// Build a membrane from an egg's `pos` and `nn_ids` alone (stored geometry is
 /// ignored and recomputed). Nodes whose ring is an open fan make it a framed
 /// patch; `periodic` gives the box of a periodic patch.
-pub fn membrane_from_egg(egg: &Egg, periodic: Option<(f64, f64)>) -> Result<Membrane, String> {
+pub fn membrane_from_egg(
+    egg: &Egg,
+    periodic: Option<(f64, f64)>,
+) -> Result<Membrane, CheckpointError> {
     // Named by the egg's key here; the mesh's own check would not know it.
     // (The egg parser reads any finite double, so files round-trip exactly.)
     for (i, n) in egg.nodes.iter().enumerate() {
         flippy_core::mesh::check_position(n.pos)
-            .map_err(|m| format!("node {i}, field `pos`: {m}"))?;
+            .map_err(|reason| CheckpointError::BadPosition { node: i, reason })?;
     }
     let pos: Vec<Vec3> = egg.nodes.iter().map(|n| Vec3::from(n.pos)).collect();
     let rings: Vec<Vec<u32>> = egg.nodes.iter().map(|n| n.nn_ids.clone()).collect();
@@ -66,22 +242,28 @@ pub fn membrane_from_egg(egg: &Egg, periodic: Option<(f64, f64)>) -> Result<Memb
         None => Boundary::Closed,
     };
     let mesh =
-        Mesh::from_rings(pos, rings, frame, boundary).map_err(|e| format!("invalid mesh: {e}"))?;
+        Mesh::from_rings(pos, rings, frame, boundary).map_err(CheckpointError::InvalidMesh)?;
     Ok(Membrane::new(mesh))
 }
 
 /// Save a membrane as an egg file (atomically).
-pub fn save_egg(m: &Membrane, path: &Path) -> Result<(), String> {
-    write_atomic(path, egg_to_json(&membrane_to_egg(m)).as_bytes())
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+pub fn save_egg(m: &Membrane, path: &Path) -> Result<(), CheckpointError> {
+    write_atomic(path, egg_to_json(&membrane_to_egg(m)).as_bytes()).map_err(|source| {
+        CheckpointError::Write {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
 }
 
 /// Load an egg file into a membrane (closed or framed).
-pub fn load_egg(path: &Path) -> Result<Membrane, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let egg = parse_egg(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    membrane_from_egg(&egg, None).map_err(|e| format!("{}: {e}", path.display()))
+pub fn load_egg(path: &Path) -> Result<Membrane, CheckpointError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CheckpointError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let egg = parse_egg(&text).map_err(|e| CheckpointError::from(e).in_file(path))?;
+    membrane_from_egg(&egg, None).map_err(|e| e.in_file(path))
 }
 
 /// Format tag of checkpoint files.
@@ -136,40 +318,30 @@ impl Checkpoint {
     }
 
     /// Write atomically: a crash never leaves a half-written checkpoint.
-    pub fn save(&self, path: &Path) -> Result<(), String> {
+    pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
         save_json(self, path)
     }
 
     /// Read and check a checkpoint file.
-    pub fn load(path: &Path) -> Result<Checkpoint, String> {
-        Checkpoint::parse(&read_text(path)?).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<Checkpoint, CheckpointError> {
+        Checkpoint::parse(&read_text(path)?).map_err(|e| e.in_file(path))
     }
 
     /// Parse a checkpoint from text.
-    pub fn parse(text: &str) -> Result<Checkpoint, String> {
-        let c: Checkpoint = serde_json::from_str(text).map_err(|e| {
-            if e.is_eof() {
-                format!(
-                    "truncated checkpoint (line {}, column {}): {e}",
-                    e.line(),
-                    e.column()
-                )
-            } else {
-                format!("corrupt checkpoint: {e}")
-            }
-        })?;
+    pub fn parse(text: &str) -> Result<Checkpoint, CheckpointError> {
+        let c: Checkpoint = serde_json::from_str(text).map_err(CheckpointError::json)?;
         if c.format != CHECKPOINT_FORMAT {
-            return Err(format!("not a flippy checkpoint (format `{}`)", c.format));
+            return Err(CheckpointError::NotACheckpoint(c.format));
         }
         if c.version != CHECKPOINT_VERSION {
-            return Err(format!("checkpoint version {} is not supported (this flippy reads version {CHECKPOINT_VERSION})", c.version));
+            return Err(CheckpointError::UnsupportedVersion(c.version));
         }
         Ok(c)
     }
 
     /// Rebuild the membrane exactly as it was captured.
-    pub fn membrane(&self) -> Result<Membrane, String> {
-        let egg = parse_egg(&self.egg.to_string()).map_err(|e| format!("checkpoint egg: {e}"))?;
+    pub fn membrane(&self) -> Result<Membrane, CheckpointError> {
+        let egg = parse_egg(&self.egg.to_string()).map_err(CheckpointError::CheckpointEgg)?;
         let periodic = match self.boundary {
             Boundary::Periodic { lx, ly } => Some((lx, ly)),
             _ => None,
@@ -178,18 +350,16 @@ impl Checkpoint {
         // The surface kind of a closed or framed egg is read off its rings; a
         // checkpoint that claims another kind was edited or mixed up.
         if mesh.mesh().boundary() != self.boundary {
-            return Err(format!(
-                "checkpoint says the surface is {:?} but its egg describes a {:?} surface",
-                self.boundary,
-                mesh.mesh().boundary()
-            ));
+            return Err(CheckpointError::BoundaryMismatch {
+                claimed: self.boundary,
+                found: mesh.mesh().boundary(),
+            });
         }
         if self.c0.len() != mesh.n_nodes() {
-            return Err(format!(
-                "checkpoint has {} c0 values for {} nodes",
-                self.c0.len(),
-                mesh.n_nodes()
-            ));
+            return Err(CheckpointError::C0Count {
+                values: self.c0.len(),
+                nodes: mesh.n_nodes(),
+            });
         }
         let mut m = Membrane::with_c0(mesh.mesh().clone(), self.c0.clone());
         m.restore_totals(self.totals);
@@ -329,75 +499,55 @@ impl RunCheckpoint {
     }
 
     /// Write atomically.
-    pub fn save(&self, path: &Path) -> Result<(), String> {
+    pub fn save(&self, path: &Path) -> Result<(), CheckpointError> {
         save_json(self, path)
     }
 
     /// Read and check a run checkpoint file.
-    pub fn load(path: &Path) -> Result<RunCheckpoint, String> {
-        RunCheckpoint::parse(&read_text(path)?).map_err(|e| format!("{}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<RunCheckpoint, CheckpointError> {
+        RunCheckpoint::parse(&read_text(path)?).map_err(|e| e.in_file(path))
     }
 
     /// Parse a run checkpoint; an updater checkpoint or an egg file is named
     /// as such, with what to do with it instead.
-    pub fn parse(text: &str) -> Result<RunCheckpoint, String> {
-        let v: serde_json::Value = serde_json::from_str(text).map_err(|e| {
-            if e.is_eof() {
-                format!(
-                    "truncated checkpoint (line {}, column {}): {e}",
-                    e.line(),
-                    e.column()
-                )
-            } else {
-                format!("corrupt checkpoint: {e}")
-            }
-        })?;
+    pub fn parse(text: &str) -> Result<RunCheckpoint, CheckpointError> {
+        let v: serde_json::Value = serde_json::from_str(text).map_err(CheckpointError::json)?;
         match v.get("format").and_then(|f| f.as_str()) {
             Some(RUN_CHECKPOINT_FORMAT) => {}
-            Some(CHECKPOINT_FORMAT) => {
-                return Err("this is an updater checkpoint (written by `checkpoint(mc, path)`), not a run checkpoint: \
-                     --resume needs one written by --checkpoint-every or an interrupt; load this one in the script with \
-                     `resume(mesh, energy, path)`"
-                    .into())
-            }
-            Some(f) => return Err(format!("not a flippy checkpoint (format `{f}`)")),
+            Some(CHECKPOINT_FORMAT) => return Err(CheckpointError::UpdaterCheckpoint),
+            Some(f) => return Err(CheckpointError::NotACheckpoint(f.to_string())),
             None if v.get("0").is_some_and(|n| n.get("nn_ids").is_some()) => {
-                return Err("this is an egg file (a membrane), not a checkpoint: load it in the script with \
-                     `load_egg(path)`"
-                    .into())
+                return Err(CheckpointError::EggFile)
             }
-            None => return Err("not a flippy checkpoint (it has no `format` field)".into()),
+            None => return Err(CheckpointError::NoFormat),
         }
         let version = v.get("version").and_then(|x| x.as_u64());
         if version != Some(RUN_CHECKPOINT_VERSION as u64) {
-            return Err(format!(
-                "run checkpoint version {} is not supported (this flippy reads version {RUN_CHECKPOINT_VERSION})",
-                v.get("version").map_or("(none)".to_string(), |x| x.to_string())
+            return Err(CheckpointError::UnsupportedRunVersion(
+                v.get("version")
+                    .map_or("(none)".to_string(), |x| x.to_string()),
             ));
         }
-        let c: RunCheckpoint =
-            serde_json::from_value(v).map_err(|e| format!("corrupt checkpoint: {e}"))?;
+        let c: RunCheckpoint = serde_json::from_value(v).map_err(CheckpointError::Corrupt)?;
         if c.writer >= c.updaters.len() {
-            return Err(format!(
-                "corrupt checkpoint: it was taken at updater {} of {}",
-                c.writer + 1,
-                c.updaters.len()
-            ));
+            return Err(CheckpointError::WriterOutOfRange {
+                writer: c.writer + 1,
+                count: c.updaters.len(),
+            });
         }
         for (k, u) in c.updaters.iter().enumerate() {
             if let Some(st) = &u.state {
                 if st.updater.sweeps != u.sweeps {
-                    return Err(format!(
-                        "corrupt checkpoint: updater {} is at sweep {} but its state at sweep {}",
-                        k + 1,
-                        u.sweeps,
-                        st.updater.sweeps
-                    ));
+                    return Err(CheckpointError::SweepMismatch {
+                        updater: k + 1,
+                        sweeps: u.sweeps,
+                        state_sweeps: st.updater.sweeps,
+                    });
                 }
             }
         }
         if c.updaters[c.writer].state.is_none() {
-            return Err("corrupt checkpoint: the updater it was taken at has no state".into());
+            return Err(CheckpointError::WriterWithoutState);
         }
         Ok(c)
     }
@@ -456,15 +606,18 @@ pub fn json_differences(
 }
 
 /// Encode a checkpoint as JSON and write it atomically (both kinds of checkpoint).
-fn save_json<T: serde::Serialize>(value: &T, path: &Path) -> Result<(), String> {
-    let text =
-        serde_json::to_string(value).map_err(|e| format!("cannot encode checkpoint: {e}"))?;
-    write_atomic(path, text.as_bytes())
-        .map_err(|e| format!("cannot write checkpoint {}: {e}", path.display()))
+fn save_json<T: serde::Serialize>(value: &T, path: &Path) -> Result<(), CheckpointError> {
+    let text = serde_json::to_string(value).map_err(CheckpointError::Encode)?;
+    write_atomic(path, text.as_bytes()).map_err(|source| CheckpointError::WriteCheckpoint {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// A checkpoint file's text.
-fn read_text(path: &Path) -> Result<String, String> {
-    std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read checkpoint {}: {e}", path.display()))
+fn read_text(path: &Path) -> Result<String, CheckpointError> {
+    std::fs::read_to_string(path).map_err(|source| CheckpointError::ReadCheckpoint {
+        path: path.to_path_buf(),
+        source,
+    })
 }

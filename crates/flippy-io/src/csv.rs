@@ -9,6 +9,72 @@
 use std::fmt;
 use std::path::Path;
 
+/// A problem building or reading a trace; its `Display` is the message the
+/// user sees.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CsvError {
+    /// No column names.
+    #[error("a trace needs at least one column")]
+    NoColumns,
+    /// A column name given twice.
+    #[error("column `{0}` appears twice")]
+    DuplicateColumn(String),
+    /// An empty column name.
+    #[error("column names must not be empty")]
+    EmptyColumnName,
+    /// A column name with a character that would need quoting.
+    #[error(
+        "column name {name:?} contains {found:?}; commas, quotes and line breaks are not allowed"
+    )]
+    ColumnNameChar {
+        /// The name.
+        name: String,
+        /// The character.
+        found: char,
+    },
+    /// A column name with leading or trailing spaces.
+    #[error("column name {0:?} has leading or trailing spaces")]
+    ColumnNameSpaces(String),
+    /// A row whose length is not the number of columns.
+    #[error("row has {values} values but the trace has {columns} columns ({names})")]
+    RowLength {
+        /// Values in the row.
+        values: usize,
+        /// Columns of the trace.
+        columns: usize,
+        /// The column names, comma-separated.
+        names: String,
+    },
+    /// No header line.
+    #[error("empty CSV: expected a header line")]
+    Empty,
+    /// A field that is not a number.
+    #[error("line {line}: `{value}` is not a number")]
+    NotANumber {
+        /// The 1-based line.
+        line: usize,
+        /// The field as written.
+        value: String,
+    },
+    /// A problem on a line of the text.
+    #[error("line {line}: {source}")]
+    AtLine {
+        /// The 1-based line.
+        line: usize,
+        /// The problem.
+        source: Box<CsvError>,
+    },
+}
+
+impl CsvError {
+    fn at(self, line: usize) -> CsvError {
+        CsvError::AtLine {
+            line,
+            source: Box::new(self),
+        }
+    }
+}
+
 /// An in-memory trace: fixed columns, rows of equal length.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CsvTrace {
@@ -19,18 +85,18 @@ pub struct CsvTrace {
 impl CsvTrace {
     /// A trace with the given column names. Names must be non-empty, unique, free
     /// of commas, quotes, line breaks and surrounding spaces.
-    pub fn new<S: AsRef<str>>(columns: impl IntoIterator<Item = S>) -> Result<Self, String> {
+    pub fn new<S: AsRef<str>>(columns: impl IntoIterator<Item = S>) -> Result<Self, CsvError> {
         let header: Vec<String> = columns
             .into_iter()
             .map(|c| c.as_ref().to_string())
             .collect();
         if header.is_empty() {
-            return Err("a trace needs at least one column".to_string());
+            return Err(CsvError::NoColumns);
         }
         for (i, name) in header.iter().enumerate() {
             check_column(name)?;
             if header[..i].contains(name) {
-                return Err(format!("column `{name}` appears twice"));
+                return Err(CsvError::DuplicateColumn(name.clone()));
             }
         }
         Ok(CsvTrace {
@@ -40,14 +106,13 @@ impl CsvTrace {
     }
 
     /// Appends a row; it must have one value per column.
-    pub fn push(&mut self, row: &[f64]) -> Result<(), String> {
+    pub fn push(&mut self, row: &[f64]) -> Result<(), CsvError> {
         if row.len() != self.header.len() {
-            return Err(format!(
-                "row has {} values but the trace has {} columns ({})",
-                row.len(),
-                self.header.len(),
-                self.header.join(", ")
-            ));
+            return Err(CsvError::RowLength {
+                values: row.len(),
+                columns: self.header.len(),
+                names: self.header.join(", "),
+            });
         }
         self.rows.push(row.to_vec());
         Ok(())
@@ -86,13 +151,13 @@ impl CsvTrace {
 
     /// Reads a trace written by this type (or any plain numeric CSV with a header),
     /// for example to continue a trace when a run resumes from a checkpoint.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, CsvError> {
         let mut lines = text
             .lines()
             .enumerate()
             .map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
-        let (_, head) = lines.next().ok_or("empty CSV: expected a header line")?;
-        let mut trace = CsvTrace::new(head.split(',')).map_err(|e| format!("line 1: {e}"))?;
+        let (_, head) = lines.next().ok_or(CsvError::Empty)?;
+        let mut trace = CsvTrace::new(head.split(',')).map_err(|e| e.at(1))?;
         for (n, line) in lines {
             if line.trim().is_empty() {
                 continue;
@@ -100,10 +165,13 @@ impl CsvTrace {
             let row = line
                 .split(',')
                 .map(|v| {
-                    parse_value(v.trim()).ok_or_else(|| format!("line {n}: `{v}` is not a number"))
+                    parse_value(v.trim()).ok_or_else(|| CsvError::NotANumber {
+                        line: n,
+                        value: v.to_string(),
+                    })
                 })
-                .collect::<Result<Vec<f64>, String>>()?;
-            trace.push(&row).map_err(|e| format!("line {n}: {e}"))?;
+                .collect::<Result<Vec<f64>, CsvError>>()?;
+            trace.push(&row).map_err(|e| e.at(n))?;
         }
         Ok(trace)
     }
@@ -126,22 +194,21 @@ impl fmt::Display for CsvTrace {
     }
 }
 
-fn check_column(name: &str) -> Result<(), String> {
+fn check_column(name: &str) -> Result<(), CsvError> {
     if name.is_empty() {
-        return Err("column names must not be empty".to_string());
+        return Err(CsvError::EmptyColumnName);
     }
     if let Some(c) = name
         .chars()
         .find(|&c| c == ',' || c == '"' || c.is_control())
     {
-        return Err(format!(
-            "column name {name:?} contains {c:?}; commas, quotes and line breaks are not allowed"
-        ));
+        return Err(CsvError::ColumnNameChar {
+            name: name.to_string(),
+            found: c,
+        });
     }
     if name.trim() != name {
-        return Err(format!(
-            "column name {name:?} has leading or trailing spaces"
-        ));
+        return Err(CsvError::ColumnNameSpaces(name.to_string()));
     }
     Ok(())
 }
@@ -223,18 +290,20 @@ mod tests {
             (vec![" a"], "leading or trailing spaces"),
             (vec!["a", "b", "a"], "`a` appears twice"),
         ] {
-            let e = CsvTrace::new(cols).unwrap_err();
+            let e = CsvTrace::new(cols).unwrap_err().to_string();
             assert!(e.contains(fragment), "want {fragment:?}, got {e}");
         }
         let mut t = CsvTrace::new(["sweep", "E"]).unwrap();
-        let e = t.push(&[1.0]).unwrap_err();
+        let e = t.push(&[1.0]).unwrap_err().to_string();
         assert_eq!(e, "row has 1 values but the trace has 2 columns (sweep, E)");
         assert!(t.is_empty());
         assert!(CsvTrace::parse("a,b\n1,2\n3\n")
             .unwrap_err()
+            .to_string()
             .starts_with("line 3: row has 1 values"));
         assert!(CsvTrace::parse("a,b\n1,x\n")
             .unwrap_err()
+            .to_string()
             .contains("line 2: `x` is not a number"));
         assert!(CsvTrace::parse("").is_err());
     }

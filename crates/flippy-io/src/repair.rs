@@ -2,7 +2,7 @@
 //! [`flippy_core::mesh::repair`]): the explicit way to read hand-written eggs whose
 //! rings are unordered or oriented inward.
 
-use crate::checkpoint::membrane_from_egg;
+use crate::checkpoint::{membrane_from_egg, CheckpointError};
 use crate::egg::parse_egg;
 use flippy_core::geometry::Membrane;
 use flippy_core::mesh::repair::{repair_rings, RepairReport};
@@ -11,18 +11,20 @@ use std::path::Path;
 
 /// Read the egg at `path`, put each ring in cyclic order and orient the
 /// closed surface outward, then validate it as [`crate::checkpoint::load_egg`] does.
-pub fn load_egg_repaired(path: &Path) -> Result<(Membrane, RepairReport), String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut egg = parse_egg(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn load_egg_repaired(path: &Path) -> Result<(Membrane, RepairReport), CheckpointError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CheckpointError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut egg = parse_egg(&text).map_err(|e| CheckpointError::from(e).in_file(path))?;
     let pos: Vec<Vec3> = egg.nodes.iter().map(|n| Vec3::from(n.pos)).collect();
     let rings: Vec<Vec<u32>> = egg.nodes.iter().map(|n| n.nn_ids.clone()).collect();
     let (rings, report) =
-        repair_rings(&pos, &rings).map_err(|e| format!("{}: {e}", path.display()))?;
+        repair_rings(&pos, &rings).map_err(|e| CheckpointError::RingRepair(e).in_file(path))?;
     for (node, ring) in egg.nodes.iter_mut().zip(rings) {
         node.nn_ids = ring;
     }
-    let m = membrane_from_egg(&egg, None).map_err(|e| format!("{}: {e}", path.display()))?;
+    let m = membrane_from_egg(&egg, None).map_err(|e| e.in_file(path))?;
     Ok((m, report))
 }
 

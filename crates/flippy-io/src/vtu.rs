@@ -197,7 +197,7 @@ pub fn parse_pvd(text: &str) -> Result<Vec<PvdEntry>, FormatError> {
             .ok_or_else(|| FormatError::at(n, "`DataSet` has no `file` attribute"))?;
         out.push(PvdEntry {
             time,
-            file: xml_unescape(file).map_err(|e| FormatError::at(n, e))?,
+            file: xml_unescape(file).map_err(|e| FormatError::at(n, e.0))?,
         });
     }
     Ok(out)
@@ -227,8 +227,12 @@ fn xml_escape(s: &str) -> String {
     out
 }
 
+/// An XML entity that [`xml_unescape`] refuses (the message names it).
+#[derive(Debug)]
+struct EntityError(String);
+
 /// Undoes [`xml_escape`]; other entities are refused, since flippy never writes them.
-fn xml_unescape(s: &str) -> Result<String, String> {
+fn xml_unescape(s: &str) -> Result<String, EntityError> {
     let mut out = String::with_capacity(s.len());
     let mut rest = s;
     while let Some(k) = rest.find('&') {
@@ -236,14 +240,14 @@ fn xml_unescape(s: &str) -> Result<String, String> {
         rest = &rest[k..];
         let end = rest
             .find(';')
-            .ok_or_else(|| format!("unterminated entity in `{s}`"))?;
+            .ok_or_else(|| EntityError(format!("unterminated entity in `{s}`")))?;
         out.push(match &rest[..=end] {
             "&amp;" => '&',
             "&lt;" => '<',
             "&gt;" => '>',
             "&quot;" => '"',
             "&apos;" => '\'',
-            other => return Err(format!("unknown entity `{other}` in `{s}`")),
+            other => return Err(EntityError(format!("unknown entity `{other}` in `{s}`"))),
         });
         rest = &rest[end + 1..];
     }

@@ -103,7 +103,8 @@ pub fn trace_csv(mc: &McHandle) -> Result<String, String> {
         "unit_bending_energy",
         "move_acceptance",
         "flip_acceptance",
-    ])?;
+    ])
+    .map_err(|e| e.to_string())?;
     for r in &st.trace {
         t.push(&[
             r.sweep as f64,
@@ -114,7 +115,8 @@ pub fn trace_csv(mc: &McHandle) -> Result<String, String> {
             r.unit_bending_energy,
             r.move_acceptance,
             r.flip_acceptance,
-        ])?;
+        ])
+        .map_err(|e| e.to_string())?;
     }
     Ok(t.to_string())
 }
@@ -255,7 +257,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     let c = ctx.clone();
     engine.register_fn("load_egg", move |path: &str| -> SResult<MeshHandle> {
         let file = c.read_path("load_egg", path)?;
-        let m = lift(checkpoint::load_egg(&file).map_err(|e| repair::with_hint(&e)))?;
+        let m = lift(checkpoint::load_egg(&file).map_err(|e| repair::with_hint(&e.to_string())))?;
         Ok(MeshHandle(Rc::new(RefCell::new(m))))
     });
     // `load_egg(path, #{ repair: true })`: order and orient the rings first.
@@ -266,7 +268,9 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             let p = Params::new("load_egg", options, &["repair"])?;
             let file = c.read_path("load_egg", path)?;
             if !p.bool_or("repair", false)? {
-                let m = lift(checkpoint::load_egg(&file).map_err(|e| repair::with_hint(&e)))?;
+                let m = lift(
+                    checkpoint::load_egg(&file).map_err(|e| repair::with_hint(&e.to_string())),
+                )?;
                 return Ok(MeshHandle(Rc::new(RefCell::new(m))));
             }
             let (m, report) = lift(repair::load_egg_repaired(&file))?;

@@ -33,9 +33,10 @@ pub fn type_name(v: &Dynamic) -> &'static str {
     }
 }
 
-/// Turn an engine error string into a script error.
-pub fn lift<T>(r: Result<T, String>) -> SResult<T> {
-    r.or_else(err)
+/// Turn an engine error (a message or a typed error of a library crate) into
+/// a script error with the same text.
+pub fn lift<T, E: std::fmt::Display>(r: Result<T, E>) -> SResult<T> {
+    r.or_else(|e| err(e.to_string()))
 }
 
 /// Named parameters of one script function call, with every key checked.

@@ -356,7 +356,7 @@ impl ScriptHost {
         if let Some(path) = &ctx.opts.resume {
             match flippy_io::checkpoint::RunCheckpoint::load(path) {
                 Ok(plan) => ctx.run.borrow_mut().start_replay(plan),
-                Err(e) => *ctx.resume_error.borrow_mut() = Some(e),
+                Err(e) => *ctx.resume_error.borrow_mut() = Some(e.to_string()),
             }
         }
         let mut engine = Engine::new();

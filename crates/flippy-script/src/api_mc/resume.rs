@@ -41,7 +41,7 @@ pub(super) fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> 
             diffs.join("; ")
         )));
     }
-    let membrane = lift(ck.membrane().map_err(in_file))?;
+    let membrane = lift(ck.membrane().map_err(|e| in_file(e.to_string())))?;
     let mut state = ck.updater.clone();
     state.params.kt = st.updater.params().kt;
     state.params.step = st.updater.params().step;
@@ -165,7 +165,7 @@ pub(super) fn resume_into(
     // Name the file in every error: a bad checkpoint is the user's first suspect.
     let in_file = |e: String| format!("{}: {e}", path.display());
     lift(ck.updater.params.validate().map_err(in_file))?;
-    let membrane = lift(ck.membrane().map_err(in_file))?;
+    let membrane = lift(ck.membrane().map_err(|e| in_file(e.to_string())))?;
     *mesh.write()? = membrane;
     let resumed_energy = EnergySpec {
         native: ck.energy.clone(),
@@ -200,13 +200,17 @@ pub(super) fn resume_into(
 
 /// Write a checkpoint of an updater (`checkpoint(mc, path)` in a script).
 pub fn write_checkpoint(st: &McState, path: &Path) -> Result<(), String> {
-    capture_state(st)?.save(path)
+    capture_state(st)?.save(path).map_err(|e| e.to_string())
 }
 
 /// Write a checkpoint of the whole run, taken at updater `mc` (periodic
 /// checkpoints, and the CLI's on a stop).
 pub fn write_run_checkpoint(ctx: &Ctx, mc: &McHandle, path: &Path) -> Result<(), String> {
-    ctx.run.borrow().checkpoint(mc, capture_state)?.save(path)
+    ctx.run
+        .borrow()
+        .checkpoint(mc, capture_state)?
+        .save(path)
+        .map_err(|e| e.to_string())
 }
 
 /// The complete state of one updater and its membrane.
