@@ -10,6 +10,7 @@
 use crate::ensemble::manifest::{
     save_summary, shell_join, Manifest, MemberRecord, Status, CHECKPOINT_FILE,
 };
+use crate::ensemble::ranks::{share, Note, Peers, Plan, Solo};
 use crate::ensemble::runner::{resume_point, run_pool, Event, Job, Setup};
 use crate::ensemble::spec::{self, fnv1a64, Grid, Member};
 use crate::ensemble::GIT_COMMIT;
@@ -217,18 +218,71 @@ fn check_rerun(
     Ok(())
 }
 
-/// Run an ensemble; returns the exit code.
+/// Run an ensemble; returns the exit code. Started by an MPI launcher (a
+/// build with the `mpi` feature), this process is one rank of it.
 pub fn ensemble(args: EnsembleArgs) -> i32 {
-    match ensemble_inner(args) {
-        Ok(code) => code,
-        Err(e) => {
-            eprintln!("error: {e}");
-            2
-        }
+    #[cfg(feature = "mpi")]
+    if let Some(mut peers) = crate::ensemble::mpi::MpiPeers::launched() {
+        return ensemble_on(args, &mut peers);
     }
+    ensemble_on(args, &mut Solo)
 }
 
-fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
+/// Run an ensemble as one of `peers`: rank 0 checks the command, plans,
+/// reports and writes the manifest and summary; every rank runs its share
+/// (see `ensemble::ranks` for the protocol).
+pub fn ensemble_on(args: EnsembleArgs, peers: &mut dyn Peers) -> i32 {
+    if peers.rank() != 0 {
+        return follow(&args, peers);
+    }
+    let prepared = prepare(&args);
+    // Every rank learns the plan, or that there is none, so none waits.
+    let note = Note::Plan(match &prepared {
+        Ok(Some(p)) => Ok(Some(p.plan.clone())),
+        Ok(None) => Ok(None),
+        Err(e) => Err(e.clone()),
+    });
+    for r in 1..peers.size() {
+        peers.send(r, &note);
+    }
+    let code = match prepared {
+        Ok(Some(p)) => lead(&args, p, peers).unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            2
+        }),
+        Ok(None) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    for r in 1..peers.size() {
+        peers.send(r, &Note::Exit(code));
+    }
+    code
+}
+
+/// The record of member `m` in its directory, or a pending one.
+fn record_of(out: &Path, m: &Member, argv: &[String]) -> Result<MemberRecord, String> {
+    Ok(MemberRecord::load(&out.join(&m.dir))?.unwrap_or_else(|| {
+        let mut r = MemberRecord::new(m, argv.to_vec());
+        r.status = Status::Pending;
+        r
+    }))
+}
+
+/// What rank 0 prepared: the plan and what it needs to report and finish.
+struct Prepared {
+    plan: Plan,
+    members: Vec<Member>,
+    argvs: Vec<Vec<String>>,
+    manifest: Manifest,
+    skipped: usize,
+}
+
+/// Check the command and `--out`, write the manifest, and list what to run;
+/// `None` after `--list`.
+fn prepare(args: &EnsembleArgs) -> Result<Option<Prepared>, String> {
     let source = std::fs::read_to_string(&args.script)
         .map_err(|e| format!("cannot read script {}: {e}", args.script.display()))?;
     let grids: Vec<Grid> = args
@@ -255,9 +309,10 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
         for (m, a) in members.iter().zip(&argvs) {
             println!("{}\t{}\t{}\t{}", m.index, m.dir, m.seed, shell_join(a));
         }
-        return Ok(0);
+        return Ok(None);
     }
-    let max_time = args.max_time.as_deref().map(parse_duration).transpose()?;
+    // Checked here, so that every rank can parse it.
+    args.max_time.as_deref().map(parse_duration).transpose()?;
     let fixed = members
         .first()
         .map(|m| {
@@ -268,14 +323,6 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
                 .collect()
         })
         .unwrap_or_default();
-    let record_of = |m: &Member, a: &Vec<String>| -> Result<MemberRecord, String> {
-        let dir = out.join(&m.dir);
-        Ok(MemberRecord::load(&dir)?.unwrap_or_else(|| {
-            let mut r = MemberRecord::new(m, a.clone());
-            r.status = Status::Pending;
-            r
-        }))
-    };
     let mut manifest = Manifest {
         command: shell_join(&args.command_line),
         version: env!("CARGO_PKG_VERSION").to_string(),
@@ -320,7 +367,7 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
     manifest.members = members
         .iter()
         .zip(&argvs)
-        .map(|(m, a)| record_of(m, a))
+        .map(|(m, a)| record_of(&out, m, a))
         .collect::<Result<_, _>>()?;
     manifest.save(&out)?;
 
@@ -359,93 +406,144 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
             },
         });
     }
-    let workers = args
-        .jobs
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
-        .max(1);
-    let resuming = jobs.iter().filter(|j| j.resume.is_some()).count();
-    if !args.quiet {
-        eprintln!(
-            "ensemble: {} members, {} to run ({} resumed), {} finished before; {} at once; output in {}",
-            members.len(),
-            jobs.len(),
-            resuming,
-            skipped,
-            workers.min(jobs.len().max(1)),
-            out.display()
-        );
-    }
-
-    // Stop requests: signals raise flags; the monitor turns them into the
-    // members' shared stop flag. A second SIGINT / SIGTERM exits at once.
-    let stop = Arc::new(AtomicBool::new(false));
-    let sig_int = Arc::new(AtomicBool::new(false));
-    let sig_term = Arc::new(AtomicBool::new(false));
-    let sig_usr1 = Arc::new(AtomicBool::new(false));
-    #[cfg(unix)]
-    {
-        use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
-        use signal_hook::flag;
-        let _ = flag::register_conditional_shutdown(SIGINT, 130, sig_int.clone());
-        let _ = flag::register_conditional_shutdown(SIGTERM, 143, sig_term.clone());
-        let _ = flag::register(SIGINT, sig_int.clone());
-        let _ = flag::register(SIGTERM, sig_term.clone());
-        let _ = flag::register(SIGUSR1, sig_usr1.clone());
-    }
     let setup = Setup {
         script_name: args.script.display().to_string(),
-        source: source.clone(),
-        out: out.clone(),
+        source,
+        out,
         checkpoint_every: args.checkpoint_every,
     };
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(jobs.len() as u64)
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{bar:30} {pos}/{len} members  {msg}  ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let lines = !args.quiet && bar.is_hidden();
-    // A hidden bar (stderr not a terminal) prints nothing, not even println.
-    let say = |msg: String| {
-        if lines {
-            eprintln!("{msg}");
-        } else if !args.quiet {
-            bar.println(msg);
+    Ok(Some(Prepared {
+        plan: Plan { setup, jobs },
+        members,
+        argvs,
+        manifest,
+        skipped,
+    }))
+}
+
+/// Stop requests of this process: signals raise flags (a second SIGINT /
+/// SIGTERM exits at once), and the time limit.
+struct Stops {
+    sig_int: Arc<AtomicBool>,
+    sig_term: Arc<AtomicBool>,
+    sig_usr1: Arc<AtomicBool>,
+    t0: Instant,
+    max_time: Option<Duration>,
+}
+
+impl Stops {
+    fn install(max_time: Option<Duration>) -> Stops {
+        let s = Stops {
+            sig_int: Arc::new(AtomicBool::new(false)),
+            sig_term: Arc::new(AtomicBool::new(false)),
+            sig_usr1: Arc::new(AtomicBool::new(false)),
+            t0: Instant::now(),
+            max_time,
+        };
+        #[cfg(unix)]
+        {
+            use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
+            use signal_hook::flag;
+            let _ = flag::register_conditional_shutdown(SIGINT, 130, s.sig_int.clone());
+            let _ = flag::register_conditional_shutdown(SIGTERM, 143, s.sig_term.clone());
+            let _ = flag::register(SIGINT, s.sig_int.clone());
+            let _ = flag::register(SIGTERM, s.sig_term.clone());
+            let _ = flag::register(SIGUSR1, s.sig_usr1.clone());
         }
-    };
-    let t0 = Instant::now();
-    let (mut running, mut failed, mut done) = (0usize, 0usize, 0usize);
-    let mut stop_reason: Option<&str> = None;
-    run_pool(&setup, &jobs, workers, &stop, |ev| {
+        s
+    }
+
+    /// The request, if one was made.
+    fn reason(&self) -> Option<&'static str> {
+        if self.sig_int.load(Ordering::SeqCst) {
+            Some("SIGINT")
+        } else if self.sig_term.load(Ordering::SeqCst) {
+            Some("SIGTERM")
+        } else if self.sig_usr1.load(Ordering::SeqCst) {
+            Some("SIGUSR1")
+        } else if self.max_time.is_some_and(|m| self.t0.elapsed() >= m) {
+            Some("--max-time")
+        } else {
+            None
+        }
+    }
+}
+
+/// Rank 0's view of the whole ensemble: the progress bar and the records of
+/// members that ended (on any rank).
+struct Progress {
+    bar: ProgressBar,
+    lines: bool,
+    quiet: bool,
+    dirs: Vec<String>,
+    running: usize,
+    failed: usize,
+    done: usize,
+    records: Vec<MemberRecord>,
+}
+
+impl Progress {
+    fn new(dirs: Vec<String>, quiet: bool) -> Progress {
+        let bar = if quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new(dirs.len() as u64)
+        };
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30} {pos}/{len} members  {msg}  ETA {eta}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        // A hidden bar (stderr not a terminal) prints nothing, not even println.
+        let lines = !quiet && bar.is_hidden();
+        Progress {
+            bar,
+            lines,
+            quiet,
+            dirs,
+            running: 0,
+            failed: 0,
+            done: 0,
+            records: Vec::new(),
+        }
+    }
+
+    fn say(&self, msg: String) {
+        if self.lines {
+            eprintln!("{msg}");
+        } else if !self.quiet {
+            self.bar.println(msg);
+        }
+    }
+
+    /// Job `k` of the plan started or ended (`Event` indices are the plan's).
+    fn event(&mut self, ev: Event) {
         match ev {
-            Some(Event::Started(_)) => running += 1,
-            Some(Event::Finished(k, rec)) => {
-                running -= 1;
-                let dir = &jobs[k].member.dir;
+            Event::Started(_) => self.running += 1,
+            Event::Finished(k, rec) => {
+                self.running = self.running.saturating_sub(1);
+                let dir = &self.dirs[k];
                 match rec.status {
                     Status::Done => {
-                        done += 1;
-                        bar.inc(1);
-                        if lines {
+                        self.done += 1;
+                        self.bar.inc(1);
+                        if self.lines {
                             eprintln!(
                                 "[ensemble] done {dir} ({:.1} s) [{}/{}]",
                                 rec.wall_seconds,
-                                done + failed,
-                                jobs.len()
+                                self.done + self.failed,
+                                self.dirs.len()
                             );
                         }
                     }
                     Status::Failed => {
-                        failed += 1;
-                        bar.inc(1);
+                        self.failed += 1;
+                        self.bar.inc(1);
                         let first = rec.message.as_deref().unwrap_or("").lines().next();
-                        bar.println(format!("[ensemble] FAILED {dir}: {}", first.unwrap_or("")));
+                        self.bar
+                            .println(format!("[ensemble] FAILED {dir}: {}", first.unwrap_or("")));
                     }
                     _ => {
-                        if lines {
+                        if self.lines {
                             eprintln!(
                                 "[ensemble] stopped {dir}: {}",
                                 rec.message.as_deref().unwrap_or("")
@@ -453,39 +551,224 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
                         }
                     }
                 }
-            }
-            None => {}
-        }
-        if !stop.load(Ordering::SeqCst) {
-            let reason = if sig_int.load(Ordering::SeqCst) {
-                Some("SIGINT")
-            } else if sig_term.load(Ordering::SeqCst) {
-                Some("SIGTERM")
-            } else if sig_usr1.load(Ordering::SeqCst) {
-                Some("SIGUSR1")
-            } else if max_time.is_some_and(|m| t0.elapsed() >= m) {
-                Some("--max-time")
-            } else {
-                None
-            };
-            if let Some(r) = reason {
-                stop_reason = Some(r);
-                stop.store(true, Ordering::SeqCst);
-                say(format!(
-                    "[ensemble] {r}: stopping every member at its next sweep (checkpoints in their directories)"
-                ));
+                self.records.push(rec);
             }
         }
-        bar.set_message(format!("running {running}  failed {failed}"));
-    });
-    bar.finish_and_clear();
+        self.bar
+            .set_message(format!("running {}  failed {}", self.running, self.failed));
+    }
+}
 
-    // The manifest and summary from every member's status file (other
-    // processes, e.g. job-array tasks with --member, may have written some).
+/// One process's part of a run: its share of the plan, the notes it
+/// exchanges, and the stop it raises for its members.
+struct Session<'a> {
+    peers: &'a mut dyn Peers,
+    stops: Stops,
+    stop: Arc<AtomicBool>,
+    reason: Option<String>,
+    /// Rank 0 only.
+    progress: Option<Progress>,
+    /// Rank 0: how many other ranks have ended their share.
+    ended: usize,
+    /// Rank ≠ 0: the exit code rank 0 sent.
+    exit: Option<i32>,
+}
+
+impl Session<'_> {
+    /// Stop every member (of every rank) at its next sweep.
+    fn request_stop(&mut self, why: String) {
+        if self.stop.load(Ordering::SeqCst) {
+            return;
+        }
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(p) = &self.progress {
+            p.say(format!(
+                "[ensemble] {why}: stopping every member at its next sweep (checkpoints in their directories)"
+            ));
+            for r in 1..self.peers.size() {
+                self.peers.send(r, &Note::Stop(why.clone()));
+            }
+        } else {
+            self.peers.send(0, &Note::Stop(why.clone()));
+        }
+        self.reason = Some(why);
+    }
+
+    /// A start or finish of job `k` of the plan on this process.
+    fn local(&mut self, ev: Event) {
+        match &mut self.progress {
+            Some(p) => p.event(ev),
+            None => self.peers.send(
+                0,
+                &match ev {
+                    Event::Started(k) => Note::Started(k),
+                    Event::Finished(k, rec) => Note::Finished(k, rec),
+                },
+            ),
+        }
+    }
+
+    /// Take the notes that have arrived, and this process's own stop
+    /// requests; true if anything arrived.
+    fn pump(&mut self) -> bool {
+        let mut any = false;
+        while let Some((_, note)) = self.peers.poll() {
+            any = true;
+            match note {
+                Note::Started(k) => {
+                    if let Some(p) = &mut self.progress {
+                        p.event(Event::Started(k));
+                    }
+                }
+                Note::Finished(k, rec) => {
+                    if let Some(p) = &mut self.progress {
+                        p.event(Event::Finished(k, rec));
+                    }
+                }
+                Note::Stop(why) if self.progress.is_some() => self.request_stop(why),
+                Note::Stop(why) => {
+                    // From rank 0, which has told every rank.
+                    if !self.stop.swap(true, Ordering::SeqCst) {
+                        self.reason = Some(why);
+                    }
+                }
+                Note::Ended => self.ended += 1,
+                Note::Exit(code) => self.exit = Some(code),
+                Note::Plan(_) => {}
+            }
+        }
+        if let Some(r) = self.stops.reason() {
+            self.request_stop(r.to_string());
+        }
+        any
+    }
+
+    /// Run this process's share of `plan` on `workers` threads.
+    fn run(&mut self, plan: &Plan, workers: usize) {
+        let mine = share(plan.jobs.len(), self.peers.rank(), self.peers.size());
+        let jobs: Vec<Job> = mine.iter().map(|&k| plan.jobs[k].clone()).collect();
+        let stop = self.stop.clone();
+        run_pool(&plan.setup, &jobs, workers, &stop, |ev| {
+            match ev {
+                Some(Event::Started(j)) => self.local(Event::Started(mine[j])),
+                Some(Event::Finished(j, rec)) => self.local(Event::Finished(mine[j], rec)),
+                None => {}
+            }
+            self.pump();
+        });
+    }
+
+    /// Rank 0: wait until every other rank's share has ended; other ranks:
+    /// say this one's has, and wait for the exit code.
+    fn wait(&mut self) {
+        if self.progress.is_some() {
+            while self.ended + 1 < self.peers.size() {
+                if !self.pump() {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            }
+        } else {
+            self.peers.send(0, &Note::Ended);
+            while self.exit.is_none() {
+                if !self.pump() {
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            }
+        }
+    }
+}
+
+/// A rank other than 0: receive the plan, run its share, exit as rank 0 says.
+fn follow(args: &EnsembleArgs, peers: &mut dyn Peers) -> i32 {
+    let plan = loop {
+        match peers.poll() {
+            Some((_, Note::Plan(p))) => break p,
+            Some(_) => {}
+            None => std::thread::sleep(Duration::from_millis(20)),
+        }
+    };
+    // Rank 0 reports a refused command; --list ran nothing.
+    let plan = match plan {
+        Ok(Some(p)) => p,
+        Ok(None) => return 0,
+        Err(_) => return 2,
+    };
+    let max_time = args
+        .max_time
+        .as_deref()
+        .and_then(|s| parse_duration(s).ok());
+    let workers = args.jobs.unwrap_or_else(|| peers.default_workers()).max(1);
+    let mut s = Session {
+        peers,
+        stops: Stops::install(max_time),
+        stop: Arc::new(AtomicBool::new(false)),
+        reason: None,
+        progress: None,
+        ended: 0,
+        exit: None,
+    };
+    s.run(&plan, workers);
+    s.wait();
+    s.exit.unwrap_or(2)
+}
+
+/// Rank 0 (or a thread run): run its share, gather every rank's, and write
+/// the manifest and summary.
+fn lead(args: &EnsembleArgs, p: Prepared, peers: &mut dyn Peers) -> Result<i32, String> {
+    let Prepared {
+        plan,
+        members,
+        argvs,
+        mut manifest,
+        skipped,
+    } = p;
+    let out = plan.setup.out.clone();
+    let jobs = &plan.jobs;
+    let workers = args.jobs.unwrap_or_else(|| peers.default_workers()).max(1);
+    let resuming = jobs.iter().filter(|j| j.resume.is_some()).count();
+    if !args.quiet {
+        let at_once = match peers.size() {
+            1 => format!("{} at once", workers.min(jobs.len().max(1))),
+            n => format!("on {n} MPI ranks, {workers} at once on rank 0"),
+        };
+        eprintln!(
+            "ensemble: {} members, {} to run ({} resumed), {} finished before; {at_once}; output in {}",
+            members.len(),
+            jobs.len(),
+            resuming,
+            skipped,
+            out.display()
+        );
+    }
+    let max_time = args.max_time.as_deref().map(parse_duration).transpose()?;
+    let dirs = jobs.iter().map(|j| j.member.dir.clone()).collect();
+    let mut s = Session {
+        peers,
+        stops: Stops::install(max_time),
+        stop: Arc::new(AtomicBool::new(false)),
+        reason: None,
+        progress: Some(Progress::new(dirs, args.quiet)),
+        ended: 0,
+        exit: None,
+    };
+    s.run(&plan, workers);
+    s.wait();
+    let progress = s.progress.take().expect("rank 0 keeps the progress");
+    progress.bar.finish_and_clear();
+    let stop_reason = s.reason.take();
+
+    // The manifest and summary: the records the ranks sent for the members
+    // they ran, and every other member's status file (written earlier, or by
+    // other processes, e.g. job-array tasks with --member).
     manifest.members = members
         .iter()
         .zip(&argvs)
-        .map(|(m, a)| record_of(m, a))
+        .map(
+            |(m, a)| match progress.records.iter().rev().find(|r| r.dir == m.dir) {
+                Some(r) => Ok(r.clone()),
+                None => record_of(&out, m, a),
+            },
+        )
         .collect::<Result<_, _>>()?;
     manifest.save(&out)?;
     save_summary(&manifest, &out)?;
@@ -514,7 +797,7 @@ fn ensemble_inner(args: EnsembleArgs) -> Result<i32, String> {
         ),
         None => (left > 0, n_failed > 0),
     };
-    Ok(match stop_reason {
+    Ok(match stop_reason.as_deref() {
         Some("SIGINT") => 130,
         Some("SIGTERM") => 143,
         _ if relevant_failed => 1,

@@ -6,10 +6,15 @@
 //! ([`spec::member_seed`]); it writes into its own directory under `--out`,
 //! exactly what `flippy run SCRIPT --set … --seed S --out DIR
 //! --checkpoint-every N` writes there, plus `member.json` (status) and
-//! `log.txt` (its printed lines).
+//! `log.txt` (its printed lines). Members run on the threads of one process,
+//! or are spread over MPI ranks ([`ranks`]: the protocol; `mpi`, feature
+//! `mpi`: its transport).
 
 pub mod exchange;
 pub mod manifest;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+pub mod ranks;
 pub mod runner;
 pub mod spec;
 

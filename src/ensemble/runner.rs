@@ -20,7 +20,7 @@ use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 /// What every member shares.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Setup {
     /// The script's name in error messages (its path as given).
     pub script_name: String,
@@ -33,7 +33,7 @@ pub struct Setup {
 }
 
 /// One member to run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Job {
     /// The member.
     pub member: Member,

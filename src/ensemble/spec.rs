@@ -86,7 +86,7 @@ fn format_value(x: f64) -> String {
 }
 
 /// One member of an ensemble.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Member {
     /// Position in this command's enumeration (grids in the order given,
     /// the last fastest, then replicates); not part of the identity.
