@@ -387,6 +387,43 @@ mod tests {
         }
     }
 
+    /// The comparison u < w is strict: u takes the values k·2⁻⁵³ in [0, 1),
+    /// so P(u < w) = w exactly when w is on that grid, and a move whose ΔE
+    /// is +∞ (w = 0) is refused even on a zero draw. The RNG is set to a
+    /// state whose next output is known: Xoshiro256++ returns
+    /// rotl(s₀ + s₃, 23) + s₀, which is 0 for s₀ = s₃ = 0 (u = 0) and 2⁶³ for
+    /// s₀ = 0, s₃ = 2⁴⁰ (u = ½); s₁ = 1 keeps the state non-zero. A rule
+    /// with u ≤ w accepts both (found by the mutation run: a
+    /// frequency test cannot see a bias of 2⁻⁵³).
+    #[test]
+    fn metropolis_refuses_a_draw_equal_to_the_weight() {
+        use rand::Rng;
+        let (_, mut mc) = updater(3);
+        mc.params.kt = 1.0;
+        let state = |s3: u64| {
+            let mut seed = [0u8; 32];
+            seed[8..16].copy_from_slice(&1u64.to_le_bytes());
+            seed[24..32].copy_from_slice(&s3.to_le_bytes());
+            Xoshiro256PlusPlus::from_seed(seed)
+        };
+        let mut probe = state(0);
+        assert_eq!(probe.gen::<f64>(), 0.0);
+        let mut probe = state(1 << 40);
+        assert_eq!(probe.gen::<f64>(), 0.5);
+        mc.rng = state(0);
+        assert!(
+            !mc.metropolis(f64::INFINITY, 1.0),
+            "ΔE = +∞ accepted on u = 0"
+        );
+        mc.rng = state(1 << 40);
+        assert!(!mc.metropolis(0.0, 0.5), "w = ½ accepted on u = ½");
+        mc.rng = state(1 << 40);
+        assert!(
+            mc.metropolis(0.0, 0.5 + f64::EPSILON),
+            "w just above ½ refused on u = ½"
+        );
+    }
+
     /// At kT = 0 the rule is a zero-temperature descent: ΔE ≤ 0 accepted,
     /// anything uphill refused however small, with no draw and whatever the
     /// Hastings factor; a NaN ΔE is refused at every temperature.
