@@ -339,7 +339,7 @@ pub fn accuracy_chart(o: &AccuracyOptions) -> Result<Vec<Row>, String> {
         .map_err(|e| format!("cannot create output directory {}: {e}", o.out.display()))?;
     let t_all = Instant::now();
     let reference = if o.cases.contains(&Case::Vesicle) {
-        Some(axisymmetric_reference(V_TARGET, Branch::Oblate)?)
+        Some(axisymmetric_reference(V_TARGET, Branch::Oblate).map_err(|e| e.to_string())?)
     } else {
         None
     };
@@ -436,7 +436,11 @@ fn measure(
                 starts.insert(n, m.clone());
             }
             let v = m.reduced_volume();
-            let e_v = limit(axisymmetric_reference(v, Branch::Oblate)?.reduced_energy);
+            let e_v = limit(
+                axisymmetric_reference(v, Branch::Oblate)
+                    .map_err(|e| e.to_string())?
+                    .reduced_energy,
+            );
             let e = bending_energy(&m, scheme) / e8;
             let fig = VesicleFigures {
                 v,

@@ -228,11 +228,9 @@ pub fn register(engine: &mut Engine, _ctx: &Rc<Ctx>) {
         "axisymmetric_reference",
         |v: Dynamic, branch: &str| -> SResult<Map> {
             let v = number(&v, "axisymmetric_reference: v")?;
-            let b: axisymmetric::Branch = lift(
-                branch
-                    .parse()
-                    .map_err(|e: String| format!("axisymmetric_reference: {e}")),
-            )?;
+            let b: axisymmetric::Branch = lift(branch.parse().map_err(
+                |e: axisymmetric::AxisymmetricError| format!("axisymmetric_reference: {e}"),
+            ))?;
             let s = lift(
                 axisymmetric::axisymmetric_reference(v, b)
                     .map_err(|e| format!("axisymmetric_reference: {e}")),

@@ -3,6 +3,7 @@
 
 use super::model::Model;
 use super::solver::{minimise, Solution, MAX_ITERATIONS, STEP_ITERATIONS};
+use super::AxisymmetricError;
 use super::{
     AxisymmetricShape, Branch, Scheme, MAX_STEP, MIN_STEP, STOMATOCYTE_START_V, SYMMETRIC_START_V,
 };
@@ -27,7 +28,10 @@ pub(super) fn cup_profile(split: f64, width: f64) -> impl Fn(f64) -> f64 {
 }
 
 /// A starting contour on `branch`, returned with its own reduced volume.
-pub(super) fn branch_start(m: &dyn Model, branch: Branch) -> Result<(Vec<f64>, f64), String> {
+pub(super) fn branch_start(
+    m: &dyn Model,
+    branch: Branch,
+) -> Result<(Vec<f64>, f64), AxisymmetricError> {
     match branch {
         Branch::Prolate | Branch::Oblate => {
             let sign = if branch == Branch::Prolate { 1.0 } else { -1.0 };
@@ -49,8 +53,12 @@ pub(super) fn branch_start(m: &dyn Model, branch: Branch) -> Result<(Vec<f64>, f
         }
         Branch::Stomatocyte => {
             let x = m.project(&cup_profile(0.62, 0.05));
-            let sol = minimise(m, &x, STOMATOCYTE_START_V, MAX_ITERATIONS)
-                .map_err(|e| format!("stomatocyte start at v = {STOMATOCYTE_START_V}: {e}"))?;
+            let sol = minimise(m, &x, STOMATOCYTE_START_V, MAX_ITERATIONS).map_err(|e| {
+                AxisymmetricError::StomatocyteStart {
+                    v: STOMATOCYTE_START_V,
+                    source: Box::new(e),
+                }
+            })?;
             Ok((sol.x, STOMATOCYTE_START_V))
         }
     }
@@ -63,7 +71,7 @@ pub(super) fn follow_branch(
     scheme: &Scheme,
     branch: Branch,
     vs: &[f64],
-) -> Result<Vec<(Rc<dyn Model>, Vec<f64>)>, String> {
+) -> Result<Vec<(Rc<dyn Model>, Vec<f64>)>, AxisymmetricError> {
     let model = scheme.build(None);
     let (x_start, v_start) = branch_start(model.as_ref(), branch)?;
     let mut out: Vec<Option<(Rc<dyn Model>, Vec<f64>)>> = vec![None; vs.len()];
@@ -125,11 +133,16 @@ impl Continuation {
         }
     }
 
-    pub(super) fn advance(&mut self, branch: Branch, target: f64) -> Result<(), String> {
+    pub(super) fn advance(&mut self, branch: Branch, target: f64) -> Result<(), AxisymmetricError> {
         loop {
             if !self.solved {
-                let sol = minimise(self.model.as_ref(), &self.x, self.v, MAX_ITERATIONS)
-                    .map_err(|e| format!("{branch} branch at v = {:.4}: {e}", self.v))?;
+                let sol = minimise(self.model.as_ref(), &self.x, self.v, MAX_ITERATIONS).map_err(
+                    |e| AxisymmetricError::BranchAt {
+                        branch,
+                        v: self.v,
+                        source: Box::new(e),
+                    },
+                )?;
                 self.x = sol.x;
                 self.solved = true;
             }
@@ -169,12 +182,10 @@ impl Continuation {
                 check_shape(&m.contour(&sol.x), branch, v_next)?;
                 let jump = max_psi_difference(m, &sol.x, &guess);
                 if jump > MAX_JUMP {
-                    return Err(format!(
-                        "the solution jumped by {jump:.2} rad from the prediction"
-                    ));
+                    return Err(AxisymmetricError::Jumped(jump));
                 }
                 if !branch.symmetric() && asymmetry(m, &sol.x) < MIN_ASYMMETRY {
-                    return Err("the contour became up-down symmetric (oblate)".into());
+                    return Err(AxisymmetricError::BecameSymmetric);
                 }
                 Ok(sol)
             });
@@ -190,11 +201,12 @@ impl Continuation {
                 Err(e) => {
                     self.step *= 0.5;
                     if self.step < MIN_STEP {
-                        return Err(format!(
-                            "the {branch} branch could not be followed past v = {:.4} towards \
-                             v = {target} (it ends there or needs a finer resolution): {e}",
-                            self.v
-                        ));
+                        return Err(AxisymmetricError::CannotFollow {
+                            branch,
+                            reached: self.v,
+                            target,
+                            source: Box::new(e),
+                        });
                     }
                 }
             }
@@ -222,7 +234,11 @@ pub(super) fn asymmetry(m: &dyn Model, x: &[f64]) -> f64 {
 
 /// Rejects contours that leave the half plane or cross themselves (the branch has ended
 /// physically, e.g. the discocyte's poles touching).
-pub(super) fn check_shape(points: &[[f64; 2]], branch: Branch, v: f64) -> Result<(), String> {
+pub(super) fn check_shape(
+    points: &[[f64; 2]],
+    branch: Branch,
+    v: f64,
+) -> Result<(), AxisymmetricError> {
     let n = points.len();
     let seg_cross = |a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]| -> bool {
         let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
@@ -235,9 +251,7 @@ pub(super) fn check_shape(points: &[[f64; 2]], branch: Branch, v: f64) -> Result
     for i in 0..n - 1 {
         for j in i + 2..n - 1 {
             if seg_cross(points[i], points[i + 1], points[j], points[j + 1]) {
-                return Err(format!(
-                    "the {branch} contour intersects itself at v = {v:.4}"
-                ));
+                return Err(AxisymmetricError::SelfIntersecting { branch, v });
             }
         }
     }
@@ -245,7 +259,7 @@ pub(super) fn check_shape(points: &[[f64; 2]], branch: Branch, v: f64) -> Result
     let north = points[0][1];
     let south = points[n - 1][1];
     if branch.symmetric() && south >= north {
-        return Err(format!("the {branch} contour's poles touch at v = {v:.4}"));
+        return Err(AxisymmetricError::PolesTouch { branch, v });
     }
     Ok(())
 }
@@ -257,7 +271,7 @@ pub(super) fn refine(
     fine: &Scheme,
     v: f64,
     branch: Branch,
-) -> Result<(Rc<dyn Model>, Solution), String> {
+) -> Result<(Rc<dyn Model>, Solution), AxisymmetricError> {
     if v == 1.0 {
         // Only the sphere has v = 1; there the volume constraint is degenerate (v is
         // maximal), so it is returned directly rather than solved for.
@@ -276,8 +290,13 @@ pub(super) fn refine(
     let mut guess = model.project(&psi);
     // One re-parametrisation may be needed once the fine contour is known.
     for _ in 0..3 {
-        let sol = minimise(model.as_ref(), &guess, v, MAX_ITERATIONS)
-            .map_err(|e| format!("{branch} branch at v = {v}, refined resolution: {e}"))?;
+        let sol = minimise(model.as_ref(), &guess, v, MAX_ITERATIONS).map_err(|e| {
+            AxisymmetricError::Refined {
+                branch,
+                v,
+                source: Box::new(e),
+            }
+        })?;
         match model.remapped(&sol.x) {
             Some(next) => {
                 let next: Rc<dyn Model> = Rc::from(next);
@@ -290,9 +309,7 @@ pub(super) fn refine(
             }
         }
     }
-    Err(format!(
-        "{branch} branch at v = {v}: the neck refinement did not settle"
-    ))
+    Err(AxisymmetricError::NeckUnsettled { branch, v })
 }
 
 /// Scales the solution to area `4π` and packages it.

@@ -22,7 +22,10 @@ fn print_reference_table() {
                 ),
                 (a, p) => eprintln!(
                     "{b:<11} v = {v:.2}: {}",
-                    a.err().or(p.err()).unwrap_or_default()
+                    a.err()
+                        .or(p.err())
+                        .map(|e| e.to_string())
+                        .unwrap_or_default()
                 ),
             }
         }

@@ -66,6 +66,7 @@
 
 mod arc_map;
 mod continuation;
+mod error;
 mod model;
 mod polygon;
 mod solver;
@@ -79,6 +80,8 @@ mod tests;
 use std::fmt;
 use std::rc::Rc;
 use std::str::FromStr;
+
+pub use error::AxisymmetricError;
 
 use arc_map::{find_neck, ArcMap};
 use continuation::{follow_branch, refine, shape_from};
@@ -122,16 +125,14 @@ impl fmt::Display for Branch {
 }
 
 impl FromStr for Branch {
-    type Err = String;
+    type Err = AxisymmetricError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let t = s.trim().to_ascii_lowercase();
         Branch::ALL
             .into_iter()
             .find(|b| b.name() == t)
-            .ok_or_else(|| {
-                format!("unknown vesicle branch '{s}' (valid: prolate, oblate, stomatocyte)")
-            })
+            .ok_or_else(|| AxisymmetricError::UnknownBranch(s.to_string()))
     }
 }
 
@@ -166,15 +167,13 @@ impl Parametrization {
 }
 
 impl FromStr for Parametrization {
-    type Err = String;
+    type Err = AxisymmetricError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim().to_ascii_lowercase().as_str() {
             "tangent-angle" | "tangent_angle" | "tangentangle" => Ok(Parametrization::TangentAngle),
             "polygon" => Ok(Parametrization::Polygon),
-            _ => Err(format!(
-                "unknown contour parametrization '{s}' (valid: tangent-angle, polygon)"
-            )),
+            _ => Err(AxisymmetricError::UnknownParametrization(s.to_string())),
         }
     }
 }
@@ -205,7 +204,10 @@ pub struct AxisymmetricShape {
 ///
 /// Errors if `v` is outside `(0, 1]`, or if the branch cannot be followed to `v` (it ends,
 /// self-intersects, or the solver does not converge); the message says which.
-pub fn axisymmetric_reference(v: f64, branch: Branch) -> Result<AxisymmetricShape, String> {
+pub fn axisymmetric_reference(
+    v: f64,
+    branch: Branch,
+) -> Result<AxisymmetricShape, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
     axisymmetric_reference_with(v, branch, p.default_resolution(), p)
 }
@@ -217,7 +219,7 @@ pub fn axisymmetric_reference_with(
     branch: Branch,
     resolution: usize,
     param: Parametrization,
-) -> Result<AxisymmetricShape, String> {
+) -> Result<AxisymmetricShape, AxisymmetricError> {
     let mut shapes = branch_curve_with(branch, &[v], resolution, param)?;
     Ok(shapes.remove(0))
 }
@@ -225,7 +227,10 @@ pub fn axisymmetric_reference_with(
 /// Minimum-energy shapes on `branch` at every reduced volume in `vs` (any order), by a
 /// single continuation along the branch at the default tangent-angle resolution; cheaper
 /// than separate calls when tabulating a curve.
-pub fn branch_curve(branch: Branch, vs: &[f64]) -> Result<Vec<AxisymmetricShape>, String> {
+pub fn branch_curve(
+    branch: Branch,
+    vs: &[f64],
+) -> Result<Vec<AxisymmetricShape>, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
     branch_curve_with(branch, vs, p.default_resolution(), p)
 }
@@ -236,30 +241,24 @@ pub fn branch_curve_with(
     vs: &[f64],
     resolution: usize,
     param: Parametrization,
-) -> Result<Vec<AxisymmetricShape>, String> {
+) -> Result<Vec<AxisymmetricShape>, AxisymmetricError> {
     for &v in vs {
         if !(v > 0.0 && v <= 1.0) {
-            return Err(format!(
-                "reduced volume must lie in (0, 1], got {v} (1 is the sphere)"
-            ));
+            return Err(AxisymmetricError::ReducedVolume(v));
         }
     }
     let symmetric = branch.symmetric();
     let (coarse, fine, half) = match param {
         Parametrization::TangentAngle => {
             if resolution < 8 {
-                return Err(format!(
-                    "tangent-angle resolution must be at least 8 sine modes, got {resolution}"
-                ));
+                return Err(AxisymmetricError::TooFewModes(resolution));
             }
             let coarse = Scheme::new(param, resolution.min(COARSE_MODES), symmetric);
             (coarse, Scheme::new(param, resolution, symmetric), None)
         }
         Parametrization::Polygon => {
             if resolution < 16 {
-                return Err(format!(
-                    "polygon resolution must be at least 16 segments, got {resolution}"
-                ));
+                return Err(AxisymmetricError::TooFewSegments(resolution));
             }
             let n = resolution.div_ceil(4) * 4;
             let c = if symmetric {
@@ -337,9 +336,9 @@ pub fn branch_crossing(
     lo: f64,
     hi: f64,
     resolution: usize,
-) -> Result<f64, String> {
+) -> Result<f64, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
-    let gap = |v: f64| -> Result<f64, String> {
+    let gap = |v: f64| -> Result<f64, AxisymmetricError> {
         Ok(
             axisymmetric_reference_with(v, a, resolution, p)?.reduced_energy
                 - axisymmetric_reference_with(v, b, resolution, p)?.reduced_energy,
@@ -348,9 +347,14 @@ pub fn branch_crossing(
     let (mut x0, mut x1) = (lo, hi);
     let (mut f0, mut f1) = (gap(x0)?, gap(x1)?);
     if f0 * f1 > 0.0 {
-        return Err(format!(
-            "{a} and {b} energies do not cross in [{lo}, {hi}] (gaps {f0:.4} and {f1:.4})"
-        ));
+        return Err(AxisymmetricError::NoCrossing {
+            a,
+            b,
+            lo,
+            hi,
+            gap_lo: f0,
+            gap_hi: f1,
+        });
     }
     let mut side = 0;
     while (x1 - x0).abs() > 1e-5 {

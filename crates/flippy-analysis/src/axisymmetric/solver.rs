@@ -3,6 +3,7 @@
 //! ℓ₁ merit line search and a second-order correction.
 
 use super::model::{Eval, Model};
+use super::AxisymmetricError;
 use nalgebra::{DMatrix, DVector};
 
 /// A converged constrained minimum.
@@ -85,7 +86,7 @@ pub(super) fn minimise(
     x0: &[f64],
     v_target: f64,
     max_iterations: usize,
-) -> Result<Solution, String> {
+) -> Result<Solution, AxisymmetricError> {
     let mut x = x0.to_vec();
     let n = m.dim();
     let mut mu = 1.0_f64; // ℓ₁ penalty weight of the merit function
@@ -97,9 +98,7 @@ pub(super) fn minimise(
                 .sum::<f64>()
     };
     for it in 0..max_iterations {
-        let ev = m
-            .eval(&x, true)
-            .ok_or("the starting contour is not valid (r ≤ 0 inside)")?;
+        let ev = m.eval(&x, true).ok_or(AxisymmetricError::InvalidStart)?;
         let c = constraints(m, &ev, v_target);
         let lambda = multipliers(m, &ev);
         let residual = lagrangian_gradient(m, &ev, &lambda)
@@ -113,8 +112,7 @@ pub(super) fn minimise(
                 iterations: it,
             });
         }
-        let hess = lagrangian_hessian(m, &x, &lambda)
-            .ok_or("Hessian probe left the valid contours (r ≤ 0)")?;
+        let hess = lagrangian_hessian(m, &x, &lambda).ok_or(AxisymmetricError::HessianProbe)?;
         let jac = jacobian(m, &ev);
         let k = jac.len();
         // Levenberg shift until the step has positive curvature: keeps the iteration a
@@ -147,7 +145,7 @@ pub(super) fn minimise(
             }
             tau = if tau == 0.0 { 1e-6 * scale } else { tau * 10.0 };
         }
-        let (dx, new_lambda) = step.ok_or("no descent direction (singular KKT system)")?;
+        let (dx, new_lambda) = step.ok_or(AxisymmetricError::NoDescent)?;
         let max_l = new_lambda.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
         mu = mu.max(1.5 * max_l + 1e-3);
         let phi0 = merit(&ev, mu);
@@ -196,9 +194,7 @@ pub(super) fn minimise(
             }
             alpha *= 0.5;
         }
-        x = accepted.ok_or("line search failed (no decrease of the merit function)")?;
+        x = accepted.ok_or(AxisymmetricError::LineSearch)?;
     }
-    Err(format!(
-        "no convergence in {max_iterations} Newton iterations"
-    ))
+    Err(AxisymmetricError::NoConvergence(max_iterations))
 }

@@ -213,38 +213,48 @@ fn stomatocyte_energy_rises_towards_two_as_the_volume_shrinks() {
 
 #[test]
 fn branches_end_with_a_clear_error() {
-    let err = axisymmetric_reference(0.45, Branch::Oblate).unwrap_err();
+    let err = axisymmetric_reference(0.45, Branch::Oblate)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("oblate") && err.contains("intersects itself"),
         "{err}"
     );
-    let err = axisymmetric_reference(0.7, Branch::Stomatocyte).unwrap_err();
+    let err = axisymmetric_reference(0.7, Branch::Stomatocyte)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("stomatocyte") && err.contains("past v = 0.66"),
         "{err}"
     );
     for v in [0.0, -0.1, 1.01, f64::NAN] {
-        let err = axisymmetric_reference(v, Branch::Prolate).unwrap_err();
+        let err = axisymmetric_reference(v, Branch::Prolate)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("(0, 1]"), "{err}");
     }
-    let err = "discocyte".parse::<Branch>().unwrap_err();
+    let err = "discocyte".parse::<Branch>().unwrap_err().to_string();
     assert!(err.contains("prolate, oblate, stomatocyte"), "{err}");
     assert_eq!("Stomatocyte".parse::<Branch>(), Ok(Branch::Stomatocyte));
     assert_eq!("polygon".parse::<Parametrization>(), Ok(POLY));
     for p in [TA, POLY] {
         assert_eq!(p.name().parse::<Parametrization>(), Ok(p));
     }
-    let err = "spline".parse::<Parametrization>().unwrap_err();
+    let err = "spline".parse::<Parametrization>().unwrap_err().to_string();
     assert_eq!(
         err,
         "unknown contour parametrization 'spline' (valid: tangent-angle, polygon)"
     );
-    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 7, TA).unwrap_err();
+    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 7, TA)
+        .unwrap_err()
+        .to_string();
     assert_eq!(
         err,
         "tangent-angle resolution must be at least 8 sine modes, got 7"
     );
-    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 15, POLY).unwrap_err();
+    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 15, POLY)
+        .unwrap_err()
+        .to_string();
     assert_eq!(
         err,
         "polygon resolution must be at least 16 segments, got 15"
