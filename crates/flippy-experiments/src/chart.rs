@@ -5,7 +5,7 @@
 //! Cases and their exact references:
 //! * sphere: `½∮(2H)² dA = 8π` per unit κ, for any radius;
 //! * prolate (c/a = 2) and oblate (c/a = 0.5) spheroids: the icosphere scaled along z, as
-//!   in `tests/spheroid.rs`, against 1-D quadrature ([`spheroid_bending_energy`]);
+//!   in `tests/library/spheroid.rs`, against 1-D quadrature ([`spheroid_bending_energy`]);
 //! * the deflated vesicle at reduced volume v = 0.6, relaxed at kT = 0 with area and volume
 //!   constraints ([`relax()`], stopping rule in [`mod@flippy_core::mc::relax`]), against the oblate
 //!   (discocyte) axisymmetric minimum ([`axisymmetric_reference`], e ≈ 1.95568 in units of

@@ -1,7 +1,7 @@
 //! The stability suite: each bending scheme run under conditions where
 //! discretizations and Monte Carlo set-ups are known to fail, with a report
 //! per case of what went wrong (behind `flippy chart stability` and
-//! `tests/stability.rs`).
+//! `tests/library/stability.rs`).
 //!
 //! Cases: meshes full of obtuse triangles (a tangentially jittered sphere,
 //! a squashed sphere), high kT over κ (a crumpling vesicle), long runs of

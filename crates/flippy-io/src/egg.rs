@@ -763,7 +763,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
 mod tests {
     use super::*;
 
-    // The C++ eggs are the workspace's fixtures (shared with tests/cpp_eggs.rs).
+    // The C++ eggs are the workspace's fixtures (shared with tests/library/cpp_eggs.rs).
     const N3: &str = "tests/fixtures/cpp/n3_squashed_sphere.json";
     const N7: &str = "tests/fixtures/cpp/n7_biconcave_2000_sweeps.json";
 
