@@ -634,7 +634,7 @@ impl Session<'_> {
                 }
                 Note::Ended => self.ended += 1,
                 Note::Exit(code) => self.exit = Some(code),
-                Note::Plan(_) => {}
+                Note::Plan(_) | Note::Sync => {}
             }
         }
         if let Some(r) = self.stops.reason() {

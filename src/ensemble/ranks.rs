@@ -50,6 +50,8 @@ pub enum Note {
     Ended,
     /// Rank 0 → every rank: the manifest and summary are written; exit so.
     Exit(i32),
+    /// A step of [`barrier`] (`flippy bench ensemble` on ranks).
+    Sync,
 }
 
 /// The processes of an ensemble, as seen from one of them.
@@ -82,6 +84,36 @@ impl Peers for Solo {
     }
     fn default_workers(&self) -> usize {
         std::thread::available_parallelism().map_or(1, |n| n.get())
+    }
+}
+
+/// Wait until every rank has reached this call: each sends rank 0 a
+/// [`Note::Sync`], rank 0 answers every rank once all have. Waits sleep
+/// (1 ms), so no rank spins on a core another needs; other notes are
+/// dropped, so call it only outside an ensemble's run.
+pub fn barrier(peers: &mut dyn Peers) {
+    let nap = || std::thread::sleep(std::time::Duration::from_millis(1));
+    if peers.rank() == 0 {
+        let mut arrived = 1;
+        while arrived < peers.size() {
+            match peers.poll() {
+                Some((_, Note::Sync)) => arrived += 1,
+                Some(_) => {}
+                None => nap(),
+            }
+        }
+        for r in 1..peers.size() {
+            peers.send(r, &Note::Sync);
+        }
+    } else {
+        peers.send(0, &Note::Sync);
+        loop {
+            match peers.poll() {
+                Some((_, Note::Sync)) => return,
+                Some(_) => {}
+                None => nap(),
+            }
+        }
     }
 }
 
