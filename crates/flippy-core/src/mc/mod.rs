@@ -12,6 +12,7 @@
 
 mod barostat;
 pub mod layout;
+mod parallel;
 mod params;
 mod particles;
 pub mod relax;
@@ -80,6 +81,8 @@ pub struct Updater {
     minimal_geometry: bool,
     strict: strict::Strict,
     ade: AdeTrack,
+    /// The parallel move sweep's state (`domains` ≥ 2, see [`parallel`]).
+    parallel: Option<Box<parallel::Parallel>>,
 }
 
 /// The updater's running integrated mean curvature for the ADE term, in the
@@ -118,6 +121,14 @@ pub struct UpdaterState {
     /// existed, then recomputed from the checkpointed positions.
     #[serde(default)]
     pub layout: Vec<u32>,
+    /// Domains of the parallel move sweep (0: serial; absent in older
+    /// checkpoints and in serial ones).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub domains: usize,
+}
+
+fn is_zero(d: &usize) -> bool {
+    *d == 0
 }
 
 /// Outcome of one attempted update.
@@ -172,6 +183,7 @@ impl Updater {
             minimal_geometry: true,
             strict: strict::Strict::default(),
             ade: AdeTrack::default(),
+            parallel: None,
         };
         u.sync(m);
         Ok(u)
@@ -264,6 +276,7 @@ impl Updater {
             sweeps: self.sweeps,
             edges_stale: self.edges_stale,
             layout: self.layout.clone(),
+            domains: self.domains(),
         }
     }
 
@@ -305,6 +318,7 @@ impl Updater {
                 m.n_nodes()
             ));
         }
+        self.set_domains(m, s.domains)?;
         self.synced = m.generation();
         Ok(())
     }
@@ -955,6 +969,9 @@ impl Updater {
 
     /// [`Updater::move_sweep`] with a borrowed user energy.
     pub fn move_sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
+        if self.parallel.is_some() {
+            return self.parallel_move_sweep(m, u);
+        }
         self.sync(m);
         self.shuffle_order(|i| !m.mesh().is_frame(i as usize));
         self.visit_order(m, |s, m, i| {
