@@ -161,10 +161,19 @@ enum Command {
         /// Turn on strict self-avoidance (triangle–triangle checks) to measure its cost.
         #[arg(long)]
         strict: bool,
-        /// Number of threads for the parallel sweep. flippy has no parallel
-        /// sweep yet: values other than 1 are refused.
+        /// Worker threads: with N ≥ 2, `biconcave` runs the serial sweep and
+        /// the parallel move sweep (--domains) alternately and prints both
+        /// rates and their ratio (wall time). Other benchmarks take only 1.
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Domains of the parallel move sweep (default 16 with --threads ≥ 2;
+        /// given with --threads 1, the parallel sweep runs on one thread).
+        /// Part of the chain's definition: never taken from the hardware.
+        #[arg(long)]
+        domains: Option<usize>,
+        /// Alternating serial/parallel rounds (with --threads ≥ 2).
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
         /// Nodes per visit block of the move and C++-protocol flip sweeps
         /// (default: the engine's; a value ≥ the node count gives one fully
         /// shuffled order). For locality measurements; changes the trajectory.
@@ -338,11 +347,25 @@ fn main() -> ExitCode {
             energy,
             strict,
             threads,
+            domains,
+            rounds,
             visit_block,
         } => {
-            if let Err(e) = cli::bench::check_threads(threads) {
+            if let Err(e) = cli::bench::check_threads(&which, threads) {
                 eprintln!("error: {e}");
                 2
+            } else if threads > 1 || domains.is_some() {
+                if which != "biconcave" {
+                    eprintln!(
+                        "error: --domains: only `flippy bench biconcave` runs the parallel sweep"
+                    );
+                    2
+                } else {
+                    let domains = domains.unwrap_or(16);
+                    cli::bench_parallel::parallel_command(
+                        n_triang, sweeps, seed, domains, threads, rounds,
+                    )
+                }
             } else if which == "ensemble" {
                 cli::bench_ensemble::ensemble_command(n_triang, sweeps, seed)
             } else if which == "needs" {

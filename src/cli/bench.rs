@@ -364,15 +364,16 @@ pub fn sizes_command(sweeps_642: u64, seed: u64, visit_block: Option<usize>) -> 
     0
 }
 
-/// The `--threads` option: the number of OS threads for the parallel sweep.
-/// flippy has no parallel sweep yet, so only 1 is accepted; any other value
-/// is refused rather than silently run on one thread.
-pub fn check_threads(threads: usize) -> Result<(), String> {
+/// The `--threads` option: the number of OS threads for the parallel sweep
+/// (`flippy bench biconcave --threads N`, N ≥ 2, runs
+/// [`super::bench_parallel`]); other benchmarks run on one thread.
+pub fn check_threads(which: &str, threads: usize) -> Result<(), String> {
     match threads {
         1 => Ok(()),
         0 => Err("--threads 0: the number of threads must be at least 1".into()),
+        _ if which == "biconcave" => Ok(()),
         t => Err(format!(
-            "--threads {t}: flippy has no parallel sweep yet; every benchmark runs on one thread (use --threads 1)"
+            "--threads {t}: only `flippy bench biconcave` runs the parallel sweep; `{which}` runs on one thread (use --threads 1)"
         )),
     }
 }
@@ -394,13 +395,11 @@ mod tests {
     }
 
     #[test]
-    fn threads_other_than_one_are_refused() {
-        assert!(check_threads(1).is_ok());
-        let e = check_threads(2).unwrap_err();
-        assert!(
-            e.contains("--threads 2") && e.contains("no parallel sweep"),
-            "{e}"
-        );
-        assert!(check_threads(0).is_err());
+    fn threads_other_than_one_need_the_biconcave_bench() {
+        assert!(check_threads("sizes", 1).is_ok());
+        assert!(check_threads("biconcave", 2).is_ok());
+        let e = check_threads("sizes", 2).unwrap_err();
+        assert!(e.contains("--threads 2") && e.contains("biconcave"), "{e}");
+        assert!(check_threads("biconcave", 0).is_err());
     }
 }

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod bench_ensemble;
 pub mod bench_needs;
+pub mod bench_parallel;
 pub use flippy_experiments::chart;
 pub mod check;
 pub mod ensemble;

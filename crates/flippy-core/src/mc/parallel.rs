@@ -19,11 +19,12 @@
 //! order, by the calling thread: if an earlier accepted move of the batch
 //! wrote anything the preview read (its closed neighbourhoods meet the
 //! node's: graph distance ≤ 2, which also covers the ADE term's second ring),
-//! the preview is recomputed on the current membrane; a hard-core verdict
-//! is recomputed if an accepted move of the batch started or ended within
-//! l_min of the target. ΔE takes the current global sums
+//! the preview is recomputed on the current membrane. ΔE takes the current
+//! global sums
 //! ([`Energy::delta_global`], the running ADE sum M), then the Metropolis
-//! test with the updater's RNG, then the commit. So each decision is exactly
+//! test with the updater's RNG, then the hard core on the current
+//! positions (serial, like the serial sweep's, only for moves that passed),
+//! then the commit. So each decision is exactly
 //! the serial single-node Metropolis step on the current state: the sweep is
 //! a sequential sweep in a state-independent order, whatever the geometry
 //! (bonds outside the window, self-contact) — docs/performance.md, "Parallel
@@ -61,12 +62,11 @@ pub(super) struct Parallel {
     visits: Vec<u32>,
     /// Start of each domain in `visits` (and the end).
     starts: Vec<usize>,
+    scratch: Vec<u32>,
     slots: Vec<Slot>,
     /// Per node, the batch number in which an accepted move last wrote it.
     written: Vec<u64>,
     batch_no: u64,
-    /// (from, to) of the batch's accepted moves, for the hard-core check.
-    moved: Vec<(Vec3, Vec3)>,
     /// Test hook: skip the validation (a deliberately broken sampler).
     pub(super) trust_stale: bool,
     /// Test hook: compute every preview at its decision (no speculation).
@@ -74,8 +74,6 @@ pub(super) struct Parallel {
     /// Previews recomputed because an earlier move of the batch touched
     /// them, and all previews (since the updater was made).
     pub(super) recomputed: u64,
-    /// Hard-core verdicts recomputed.
-    pub(super) recomputed_hard_core: u64,
     pub(super) previews: u64,
 }
 
@@ -90,8 +88,6 @@ struct Slot {
     de_ext: f64,
     /// Fixed-point ΔM (ADE only).
     dq: FixedM,
-    /// The hard-core verdict on the membrane the preview saw.
-    collides: bool,
     preview: MovePreview,
 }
 
@@ -109,14 +105,13 @@ impl Parallel {
             pool: None,
             visits: Vec::new(),
             starts: Vec::new(),
+            scratch: Vec::new(),
             slots: Vec::new(),
             written: Vec::new(),
             batch_no: 0,
-            moved: Vec::new(),
             trust_stale: false,
             no_speculation: false,
             recomputed: 0,
-            recomputed_hard_core: 0,
             previews: 0,
         })
     }
@@ -188,13 +183,40 @@ pub(super) fn check_scene(
     Ok(())
 }
 
+/// The serial sweep's visit order within one domain: `v` (a piece of the
+/// layout) cut into blocks of `block` nodes, the blocks in a shuffled order,
+/// each block shuffled — so a domain's consecutive visits stay in one
+/// compact patch (in cache), as in the serial sweep.
+fn shuffle_blocks(
+    v: &mut [u32],
+    scratch: &mut Vec<u32>,
+    block: usize,
+    rng: &mut Xoshiro256PlusPlus,
+) {
+    let n = v.len();
+    let nb = n.div_ceil(block.max(1));
+    if nb <= 1 {
+        super::shuffle(v, rng);
+        return;
+    }
+    let mut which: Vec<u32> = (0..nb as u32).collect();
+    super::shuffle(&mut which, rng);
+    scratch.clear();
+    for &k in &which {
+        let s = k as usize * block;
+        let at = scratch.len();
+        scratch.extend_from_slice(&v[s..(s + block).min(n)]);
+        super::shuffle(&mut scratch[at..], rng);
+    }
+    v.copy_from_slice(scratch);
+}
+
 /// The read-only inputs of a preview.
 #[derive(Clone, Copy)]
 struct Inputs<'a> {
     m: &'a Membrane,
     params: &'a McParams,
     energy: &'a Energy,
-    cells: Option<&'a CellList>,
 }
 
 /// Preview one slot's move on the membrane as it is (any thread): what the
@@ -207,7 +229,6 @@ fn preview_slot(s: &mut Slot, x: Inputs) {
     s.early = None;
     s.de_ext = 0.0;
     s.dq = 0;
-    s.collides = false;
     if bond_violated(params, m, i, &old, &p) {
         s.early = Some(Outcome::BondLength);
         return;
@@ -224,7 +245,6 @@ fn preview_slot(s: &mut Slot, x: Inputs) {
         s.dq = mean_curvature::move_delta_fixed(m.mesh(), i, &m.mesh().wrap(p));
     }
     m.preview_move(i, &p, &mut s.preview);
-    s.collides = hard_core(params, x.cells, m, i, &p);
 }
 
 /// The serial sweep's bond-window test (`Updater::bond_violated`).
@@ -349,12 +369,10 @@ impl Updater {
     }
 
     /// Of the parallel sweep's previews so far: (all, recomputed because an
-    /// earlier move of their batch touched their neighbourhood, hard-core
-    /// verdicts recomputed). None for a serial updater.
-    pub fn parallel_counts(&self) -> Option<(u64, u64, u64)> {
-        self.parallel
-            .as_ref()
-            .map(|p| (p.previews, p.recomputed, p.recomputed_hard_core))
+    /// earlier move of their batch touched their neighbourhood). None for a
+    /// serial updater.
+    pub fn parallel_counts(&self) -> Option<(u64, u64)> {
+        self.parallel.as_ref().map(|p| (p.previews, p.recomputed))
     }
 
     /// The parallel move sweep; see the module documentation.
@@ -401,7 +419,12 @@ impl Updater {
         par.starts.extend((0..=d).map(|k| k * n / d));
         for k in 0..d {
             let (a, b) = (par.starts[k], par.starts[k + 1]);
-            super::shuffle(&mut par.visits[a..b], &mut self.rng);
+            shuffle_blocks(
+                &mut par.visits[a..b],
+                &mut par.scratch,
+                self.visit_block,
+                &mut self.rng,
+            );
         }
         if par.written.len() != m.n_nodes() {
             par.written = vec![0; m.n_nodes()];
@@ -465,7 +488,6 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
             m,
             params: sw.params,
             energy: sw.energy,
-            cells: sw.cells.as_ref(),
         };
         if par.threads > 1 {
             slots.par_iter_mut().for_each(|s| preview_slot(s, x));
@@ -476,8 +498,6 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
     par.previews += slots.len() as u64;
     par.batch_no += 1;
     let stamp = par.batch_no;
-    par.moved.clear();
-    let l2 = sw.params.l_min.powi(2);
     for s in slots.iter_mut() {
         let i = s.node;
         let fresh = par.no_speculation || {
@@ -497,13 +517,11 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
                 m,
                 params: sw.params,
                 energy: sw.energy,
-                cells: sw.cells.as_ref(),
             };
             preview_slot(s, x);
         }
-        let out = decide(sw, m, par, s, fresh, l2);
+        let out = decide(sw, m, s);
         if out == Outcome::Accepted {
-            let from = m.mesh().position(i);
             m.commit_move(&s.preview);
             if let Some(c) = sw.cells.as_mut() {
                 c.update(m.mesh(), i);
@@ -515,24 +533,16 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
             for &j in m.mesh().ring(i) {
                 par.written[j as usize] = stamp;
             }
-            par.moved.push((from, m.mesh().position(i)));
         }
         sw.stats.moves.record(out);
     }
 }
 
-/// The decision on one previewed move, on the current totals (and, if an
-/// accepted move of the batch came within l_min of the target, a fresh
-/// hard-core test): the serial sweep's order of tests.
+/// The decision on one valid preview, on the current totals and running
+/// M, then the hard core on the current positions: the serial sweep's
+/// order of tests.
 #[inline]
-fn decide(
-    sw: &mut Sweep,
-    m: &Membrane,
-    par: &mut Parallel,
-    s: &Slot,
-    fresh: bool,
-    l2: f64,
-) -> Outcome {
+fn decide(sw: &mut Sweep, m: &Membrane, s: &Slot) -> Outcome {
     if let Some(o) = s.early {
         return o;
     }
@@ -547,18 +557,10 @@ fn decide(
     if !metropolis(sw.rng, sw.params.kt, de) {
         return Outcome::Metropolis;
     }
-    let mut collides = s.collides;
-    if !fresh && sw.params.hard_core && !par.trust_stale {
-        let p = m.mesh().position(s.node) + s.d;
-        let near = par
-            .moved
-            .iter()
-            .any(|(a, b)| (a - p).norm_squared() < l2 || (b - p).norm_squared() < l2);
-        if near {
-            par.recomputed_hard_core += 1;
-            collides = hard_core(sw.params, sw.cells.as_ref(), m, s.node, &p);
-        }
-    }
+    // The hard core last, on the current positions, as in the serial
+    // sweep (only for moves that passed the Metropolis test).
+    let p = m.mesh().position(s.node) + s.d;
+    let collides = hard_core(sw.params, sw.cells.as_ref(), m, s.node, &p);
     if collides {
         Outcome::HardCore
     } else {

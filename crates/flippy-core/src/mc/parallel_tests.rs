@@ -10,7 +10,7 @@ use crate::mesh::{icosphere, icosphere_radius_for_bond};
 
 /// What [`run`] returns: fingerprint, move and flip counts, totals' bits,
 /// preview counts.
-type RunResult = (Fingerprint, [u64; 3], [u64; 2], (u64, u64, u64));
+type RunResult = (Fingerprint, [u64; 3], [u64; 2], (u64, u64));
 
 type Fingerprint = (Vec<[u64; 3]>, Vec<Vec<u32>>);
 
@@ -129,8 +129,8 @@ fn speculation_changes_no_bit() {
         });
         let one = run(7, squash, ade, domains, 1, sweeps, |_| {});
         let two = run(7, squash, ade, domains, 2, sweeps, |_| {});
-        let (all, recomputed, hard) = one.3;
-        eprintln!("domains {domains}: {all} previews, {recomputed} recomputed, {hard} hard-core verdicts recomputed");
+        let (all, recomputed) = one.3;
+        eprintln!("domains {domains}: {all} previews, {recomputed} recomputed");
         assert!(recomputed > 0, "the test needs conflicts in batches");
         assert!(
             one.0 == exact.0 && one.1 == exact.1 && one.2 == exact.2,
