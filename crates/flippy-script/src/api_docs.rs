@@ -69,7 +69,7 @@ pub const API: &[(&str, &str, &str)] = &[
     ("particle", "particle(#{center, radius, w, shell, step, axes})", "sphere: nodes stay ≥ radius from center, −w per unit area within shell; step > 0 moves it by MC (axes \"xyz\" or \"z\")"),
     ("+", "energy + energy", "compose energy terms"),
     // updater
-    ("metropolis", "metropolis(mesh, energy, #{l_min, l_max, kT, step, seed, flip_mode, bond_rule, move_shape, min_valence, max_valence, hard_core, strict_self_avoidance, frame_tension, box_step})", "Metropolis updater; strict_self_avoidance: true rejects any update after which two triangles would meet (exact self-avoidance, slower); frame_tension τ (periodic patch only): every mc.sweep() / mc.run sweep ends with a box move sampling exp(−(E + τ lx ly)/kT), τ = 0 tensionless (scripts that call move_sweep/flip_sweep themselves call mc.box_move()); box_step: largest |ln s| of its scale factor (0.01)"),
+    ("metropolis", "metropolis(mesh, energy, #{l_min, l_max, kT, step, seed, flip_mode, bond_rule, move_shape, min_valence, max_valence, hard_core, strict_self_avoidance, frame_tension, box_step, domains, threads})", "Metropolis updater; domains: D ≥ 2 runs the parallel move sweep (the membrane cut into D domains along its layout, previews on `threads` worker threads, decided serially: exact, results depend on the seed and D, never on threads; native energies only); strict_self_avoidance: true rejects any update after which two triangles would meet (exact self-avoidance, slower); frame_tension τ (periodic patch only): every mc.sweep() / mc.run sweep ends with a box move sampling exp(−(E + τ lx ly)/kT), τ = 0 tensionless (scripts that call move_sweep/flip_sweep themselves call mc.box_move()); box_step: largest |ln s| of its scale factor (0.01)"),
     ("move_sweep", "mc.move_sweep()", "one move attempt per mobile node, shuffled order"),
     ("flip_sweep", "mc.flip_sweep()", "as many flip attempts as edges (counts one sweep)"),
     ("sweep", "mc.sweep() / mc.sweep(n)", "move sweep + flip sweep, n times"),
@@ -90,6 +90,8 @@ pub const API: &[(&str, &str, &str)] = &[
     ("l_max", "mc.l_max", "maximum bond length"),
     ("flip_mode", "mc.flip_mode", "\"edge\", \"neighbour\" or \"cpp\""),
     ("lowered", "mc.lowered", "whether the script energy was compiled to native code"),
+    ("domains", "mc.domains", "domains of the parallel move sweep (0: serial)"),
+    ("threads", "mc.threads", "worker threads of the parallel move sweep (settable, e.g. after resume; results do not depend on it)"),
     ("kT", "mc.kT (get/set)", "temperature"),
     ("particles", "mc.particles -> [#{center, radius, w, shell, effective_radius, adhered_area, wrapped_fraction}]", "the scene's particles now"),
     ("wrapped_fraction", "mc.wrapped_fraction(k) -> float", "particle k's adhered area / 4π(radius + shell/2)²"),

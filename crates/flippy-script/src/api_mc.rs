@@ -32,6 +32,8 @@ const MC_KEYS: &[&str] = &[
     "strict_self_avoidance",
     "frame_tension",
     "box_step",
+    "domains",
+    "threads",
 ];
 
 fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
@@ -73,6 +75,53 @@ fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
     }
     lift(params.validate().map_err(|e| format!("metropolis: {e}")))?;
     Ok(params)
+}
+
+/// The updater options `domains` (the parallel move sweep's domains, 0 or
+/// 1: serial; part of what the chain depends on) and `threads` (worker
+/// threads, default 1; results do not depend on it).
+fn parse_parallel(map: &Map) -> SResult<(usize, usize)> {
+    let p = Params::new("metropolis", map.clone(), MC_KEYS)?;
+    let domains = p.opt_uint("domains")?.unwrap_or(0) as usize;
+    let threads = p.opt_uint("threads")?.unwrap_or(1) as usize;
+    if threads == 0 {
+        return err("metropolis: `threads` must be ≥ 1, got 0".to_string());
+    }
+    if threads > 1 && domains <= 1 {
+        return err(format!(
+            "metropolis: `threads: {threads}` needs the parallel move sweep: set `domains` (≥ 2) too"
+        ));
+    }
+    Ok((domains, threads))
+}
+
+/// Turn on the parallel move sweep of a new updater (`domains` ≥ 2).
+fn set_parallel(
+    st: &mut McState,
+    energy: &EnergySpec,
+    (domains, threads): (usize, usize),
+) -> SResult<()> {
+    if domains <= 1 {
+        return Ok(());
+    }
+    if let Some(u) = &energy.user {
+        return err(format!(
+            "metropolis: `domains: {domains}`: the parallel move sweep cannot run the script energy `{}` (a Rhai function runs on one thread); drop `domains`, or use native energy terms",
+            u.fnptr.fn_name()
+        ));
+    }
+    let m = st.mesh.borrow();
+    lift(
+        st.updater
+            .set_domains(&m, domains)
+            .map_err(|e| format!("metropolis: {e}")),
+    )?;
+    lift(
+        st.updater
+            .set_threads(threads)
+            .map_err(|e| format!("metropolis: {e}")),
+    )?;
+    Ok(())
 }
 
 /// Meshes up to this many nodes are checked for overlaps pair by pair at
@@ -263,6 +312,10 @@ fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> {
         lift(Updater::new(&m, ck.energy.clone(), state.params.clone()).map_err(in_file))?;
     updater.user = user;
     lift(updater.restore(&m, state).map_err(in_file))?;
+    // Worker threads are not state: keep the replayed updater's.
+    if updater.domains() > 1 {
+        lift(updater.set_threads(st.updater.threads()))?;
+    }
     st.updater = updater;
     st.trace = serde_json::from_value(ck.extra.get("trace").cloned().unwrap_or_default())
         .unwrap_or_default();
@@ -564,8 +617,10 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             if let Some(e) = c.resume_error.borrow().clone() {
                 return err(e);
             }
+            let parallel = parse_parallel(&params)?;
             let params = parse_params(&c, params)?;
-            let st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            let mut st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            set_parallel(&mut st, &energy, parallel)?;
             register_state(&c, st)
         },
     );
@@ -748,6 +803,20 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     });
     engine.register_get("flip_mode", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.params().flip_mode.name().to_string())
+    });
+    engine.register_get("domains", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.domains() as INT)
+    });
+    engine.register_get("threads", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.threads() as INT)
+    });
+    engine.register_set("threads", |mc: &mut McHandle, v: INT| -> SResult<()> {
+        if v < 1 {
+            return err(format!(
+                "mc.threads = {v}: the number of worker threads must be ≥ 1"
+            ));
+        }
+        lift(mc.write()?.updater.set_threads(v as usize))
     });
     engine.register_get("lowered", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.lowered)

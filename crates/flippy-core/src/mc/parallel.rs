@@ -39,7 +39,7 @@ use super::{McParams, Stats};
 use super::{MoveShape, Outcome, Updater, UserRef};
 use crate::energy::Energy;
 use crate::geometry::mean_curvature::{self, FixedM};
-use crate::geometry::{Membrane, MovePreview};
+use crate::geometry::{Membrane, MovePreview, Totals};
 use crate::mesh::{Boundary, Vec3};
 use crate::spatial::CellList;
 use rand::Rng;
@@ -71,6 +71,12 @@ pub(super) struct Parallel {
     pub(super) trust_stale: bool,
     /// Test hook: compute every preview at its decision (no speculation).
     pub(super) no_speculation: bool,
+    /// Test hook: decide with the totals of the batch's start (a
+    /// deliberately broken sampler: domains that move at once add ΔE).
+    pub(super) stale_totals: bool,
+    /// Test hook (with `no_speculation`): draw each displacement just before
+    /// its decision, as the serial sweep does.
+    pub(super) late_draw: bool,
     /// Previews recomputed because an earlier move of the batch touched
     /// them, and all previews (since the updater was made).
     pub(super) recomputed: u64,
@@ -111,6 +117,8 @@ impl Parallel {
             batch_no: 0,
             trust_stale: false,
             no_speculation: false,
+            stale_totals: false,
+            late_draw: false,
             recomputed: 0,
             previews: 0,
         })
@@ -480,8 +488,10 @@ impl Updater {
 /// One batch: displacements drawn in order, previews in parallel (on the
 /// pool the caller runs in, if any), then the serial, validated decisions.
 fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut [Slot]) {
-    for s in slots.iter_mut() {
-        s.d = displacement(sw.rng, sw.params);
+    if !par.late_draw {
+        for s in slots.iter_mut() {
+            s.d = displacement(sw.rng, sw.params);
+        }
     }
     if !par.no_speculation {
         let x = Inputs {
@@ -498,6 +508,7 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
     par.previews += slots.len() as u64;
     par.batch_no += 1;
     let stamp = par.batch_no;
+    let start = *m.totals();
     for s in slots.iter_mut() {
         let i = s.node;
         let fresh = par.no_speculation || {
@@ -509,6 +520,9 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
                     .any(|&j| par.written[j as usize] == stamp);
             touched && !par.trust_stale
         };
+        if par.late_draw {
+            s.d = displacement(sw.rng, sw.params);
+        }
         if fresh {
             if !par.no_speculation {
                 par.recomputed += 1;
@@ -520,7 +534,8 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
             };
             preview_slot(s, x);
         }
-        let out = decide(sw, m, s);
+        let totals = if par.stale_totals { start } else { *m.totals() };
+        let out = decide(sw, m, s, &totals);
         if out == Outcome::Accepted {
             m.commit_move(&s.preview);
             if let Some(c) = sw.cells.as_mut() {
@@ -542,11 +557,11 @@ fn sweep_batch(sw: &mut Sweep, m: &mut Membrane, par: &mut Parallel, slots: &mut
 /// M, then the hard core on the current positions: the serial sweep's
 /// order of tests.
 #[inline]
-fn decide(sw: &mut Sweep, m: &Membrane, s: &Slot) -> Outcome {
+fn decide(sw: &mut Sweep, m: &Membrane, s: &Slot, totals: &Totals) -> Outcome {
     if let Some(o) = s.early {
         return o;
     }
-    let mut de = sw.energy.delta_global(m.totals(), &s.preview.delta) + s.de_ext;
+    let mut de = sw.energy.delta_global(totals, &s.preview.delta) + s.de_ext;
     if let (Some((a, a0)), Some(q)) = (sw.energy.ade_with_area(), sw.ade_q.as_deref()) {
         de += a.delta(
             a0,

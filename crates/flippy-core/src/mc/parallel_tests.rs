@@ -213,3 +213,271 @@ fn checkpoint_resumes_the_parallel_chain() {
     }
     assert!(fingerprint(&m) == fingerprint(&m2));
 }
+
+/// Mean and its error from blocking: the largest standard error over
+/// successive pairwise block averages while ≥ 16 blocks remain (the mean
+/// bond length's correlation time is thousands of sweeps: with ≥ 32 blocks
+/// its error came out half the scatter of independent 5000-sweep means).
+fn blocked(x: &[f64]) -> (f64, f64) {
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let mut v = x.to_vec();
+    let mut best = 0.0f64;
+    while v.len() >= 16 {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let var = v.iter().map(|a| (a - m) * (a - m)).sum::<f64>() / (n - 1.0);
+        best = best.max((var / n).sqrt());
+        v = v.chunks_exact(2).map(|c| 0.5 * (c[0] + c[1])).collect();
+    }
+    (mean, best)
+}
+
+/// Largest deviation, in combined errors, between two samplers' moments.
+fn max_sigma(a: &[(f64, f64)], b: &[(f64, f64)], names: &[&str]) -> f64 {
+    let mut worst = 0.0f64;
+    for ((x, y), name) in a.iter().zip(b).zip(names) {
+        let z = (x.0 - y.0) / (x.1 * x.1 + y.1 * y.1).sqrt();
+        eprintln!(
+            "  {name}: {:.6} ± {:.6} vs {:.6} ± {:.6}: {z:+.2} σ",
+            x.0, x.1, y.0, y.1
+        );
+        worst = worst.max(z.abs());
+    }
+    worst
+}
+
+/// Moments sampled by the two-node system of
+/// [`two_nodes_coupled_by_the_volume_match_the_exact_gaussian`]: the means,
+/// variances and covariance of the heights along the volume gradients,
+/// and the exact values.
+fn two_node_moments(sweeps: usize, hook: impl Fn(&mut Parallel)) -> (Vec<(f64, f64)>, Vec<f64>) {
+    let r = 3.0;
+    let mesh = icosphere(3, r).unwrap();
+    let n = mesh.n_nodes();
+    let pos = mesh.positions().to_vec();
+    let by_z = |a: &usize, b: &usize| pos[*a].z.total_cmp(&pos[*b].z);
+    let top = (0..n).max_by(by_z).unwrap();
+    let bottom = (0..n).min_by(by_z).unwrap();
+    let mut free = vec![top as u32, bottom as u32];
+    free.sort_unstable();
+    let frozen: Vec<u32> = (0..n as u32).filter(|i| !free.contains(i)).collect();
+    let anchors =
+        |ids: &[u32]| -> Vec<[f64; 3]> { ids.iter().map(|&i| pos[i as usize].into()).collect() };
+    let m0 = Membrane::new(mesh.clone());
+    let (v0, vt) = (m0.volume(), m0.volume() + 0.05);
+    let (kt, k, kv) = (1.0, 400.0, 1.0e5);
+    let energy = Energy {
+        volume: Some(Constraint { k: kv, target: vt }),
+        external: vec![
+            crate::energy::External::Trap {
+                anchors: anchors(&frozen),
+                nodes: frozen,
+                k: 1e12,
+            },
+            crate::energy::External::Trap {
+                anchors: anchors(&free),
+                nodes: free.clone(),
+                k,
+            },
+        ],
+        ..Energy::default()
+    };
+    let bonds: Vec<f64> = mesh
+        .edges()
+        .iter()
+        .map(|&[i, j]| mesh.delta(i as usize, j as usize).norm())
+        .collect();
+    let (lo, hi) = bonds
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+    let params = McParams {
+        kt,
+        l_min: 0.5 * lo,
+        l_max: 2.0 * hi,
+        step: 0.06,
+        seed: 17,
+        ..McParams::default()
+    };
+    // V is linear in one node's position (its triangles' cone volumes) and
+    // the two poles share no triangle, so V = V₀ + g_a·u_a + g_b·u_b exactly:
+    // the heights h = u·ĝ are jointly Gaussian with precision
+    // k I + (2 K_V/V_t) s sᵀ (s = |g|) and mean −A⁻¹ b, b = (2 K_V/V_t)(V₀ − V_t) s.
+    let grad = |i: usize| {
+        let mut g = Vec3::zeros();
+        for a in 0..3 {
+            let mut e = Vec3::zeros();
+            e[a] = 1e-3;
+            let vol = |p: Vec3| {
+                let mut mm = Membrane::new(mesh.clone());
+                mm.set_position(i, p);
+                mm.recompute_all();
+                mm.volume()
+            };
+            g[a] = (vol(pos[i] + e) - vol(pos[i] - e)) / 2e-3;
+        }
+        g
+    };
+    let (ga, gb) = (grad(free[0] as usize), grad(free[1] as usize));
+    let (sa, sb) = (ga.norm(), gb.norm());
+    let (na, nb) = (ga / sa, gb / sb);
+    let c = 2.0 * kv / vt;
+    let a = [
+        [k + c * sa * sa, c * sa * sb],
+        [c * sa * sb, k + c * sb * sb],
+    ];
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let inv = [
+        [a[1][1] / det, -a[0][1] / det],
+        [-a[1][0] / det, a[0][0] / det],
+    ];
+    let b = [c * (v0 - vt) * sa, c * (v0 - vt) * sb];
+    let mu = [
+        -(inv[0][0] * b[0] + inv[0][1] * b[1]),
+        -(inv[1][0] * b[0] + inv[1][1] * b[1]),
+    ];
+    let exact = vec![mu[0], mu[1], kt * inv[0][0], kt * inv[1][1], kt * inv[0][1]];
+    assert!(
+        exact[4] / (exact[2] * exact[3]).sqrt() < -0.4,
+        "a strong coupling: {exact:?}"
+    );
+
+    let mut m = Membrane::new(mesh);
+    let mut mc = Updater::new(&m, energy, params).unwrap();
+    mc.set_domains(&m, 2).unwrap();
+    // The poles are in different domains (the layout's Morton order puts
+    // z's top bit first), and so in the same batch in most sweeps.
+    let half = |i: u32| mc.layout.iter().position(|&j| j == i).unwrap() < n / 2;
+    assert_ne!(half(free[0]), half(free[1]));
+    hook(mc.parallel.as_mut().unwrap());
+    let mut series: [Vec<f64>; 5] = Default::default();
+    for s in 0..sweeps + 500 {
+        mc.move_sweep(&mut m).unwrap();
+        if s < 500 {
+            continue;
+        }
+        let ha = na.dot(&(m.mesh().position(free[0] as usize) - pos[free[0] as usize]));
+        let hb = nb.dot(&(m.mesh().position(free[1] as usize) - pos[free[1] as usize]));
+        series[0].push(ha);
+        series[1].push(hb);
+        series[2].push((ha - mu[0]).powi(2));
+        series[3].push((hb - mu[1]).powi(2));
+        series[4].push((ha - mu[0]) * (hb - mu[1]));
+    }
+    (series.iter().map(|x| blocked(x)).collect(), exact)
+}
+
+const TWO_NODE: [&str; 5] = ["<h_a>", "<h_b>", "var h_a", "var h_b", "cov(h_a, h_b)"];
+
+/// Two free nodes in different domains, each in a harmonic trap, coupled
+/// only through the volume constraint (every other node frozen): their
+/// height means, variances and covariance (correlation ≈ −0.66) against the
+/// exact Gaussian, within 4 blocked standard errors. (Deciding with the
+/// batch's starting volume, `stale_totals`, shrinks |cov| by ~3 %: 1–2 σ at
+/// this length, so this test shows exactness, not that power; the vesicle
+/// test below shows power.)
+#[test]
+fn two_nodes_coupled_by_the_volume_match_the_exact_gaussian() {
+    let (got, exact) = two_node_moments(60_000, |_| {});
+    let mut worst = 0.0f64;
+    for ((g, e), name) in got.iter().zip(&exact).zip(TWO_NODE) {
+        let z = (g.0 - e) / g.1;
+        eprintln!("  {name}: {:.6} ± {:.6}, exact {e:.6}: {z:+.2} σ", g.0, g.1);
+        worst = worst.max(z.abs());
+    }
+    assert!(
+        worst < 4.0,
+        "the parallel sweep is {worst:.1} σ off the exact moments"
+    );
+}
+
+/// Blocked moments of a near-spherical vesicle (bending, area and
+/// volume constraints, uniform-edge flips) sampled by the serial sweep
+/// (`domains` 0) or the parallel one: energy, area, volume and unit bending
+/// from scratch, the mean bond length, and the energy's second moment.
+fn vesicle_moments(
+    n_triang: usize,
+    domains: usize,
+    sweeps: usize,
+    seed: u64,
+    hook: fn(&mut Parallel),
+) -> Vec<(f64, f64)> {
+    let (mut m, energy, params) = scene(n_triang, 1.0, V_RED, false, seed);
+    let mut mc = Updater::new(&m, energy, params).unwrap();
+    if domains > 1 {
+        mc.set_domains(&m, domains).unwrap();
+        hook(mc.parallel.as_mut().unwrap());
+    }
+    let warm = WARM;
+    let mut series: [Vec<f64>; 6] = Default::default();
+    for s in 0..warm + sweeps {
+        mc.sweep(&mut m).unwrap();
+        if s < warm {
+            continue;
+        }
+        let t = m.totals_from_scratch();
+        let e = mc.energy.global_energy(&t);
+        let mesh = m.mesh();
+        let edges = mesh.edges();
+        let bond = edges
+            .iter()
+            .map(|&[i, j]| mesh.delta(i as usize, j as usize).norm())
+            .sum::<f64>()
+            / edges.len() as f64;
+        for (x, v) in series
+            .iter_mut()
+            .zip([e, t.area, t.volume, t.unit_bending, bond, e * e])
+        {
+            x.push(v);
+        }
+    }
+    series.iter().map(|x| blocked(x)).collect()
+}
+
+const V_RED: f64 = 0.99;
+const WARM: usize = 3000;
+
+const VESICLE: [&str; 6] = [
+    "energy",
+    "area",
+    "volume",
+    "unit bending",
+    "bond length",
+    "energy²",
+];
+
+/// The parallel sweep samples the serial sweep's distribution: six blocked
+/// moments of a 162-node vesicle agree within 4 combined errors. With 2
+/// domains of 81 nodes, 32 of each per batch, conflicts are frequent, so the
+/// validation is exercised hard; the broken variant that trusts stale
+/// previews is caught (7.4 σ on the area, 4.5 σ on the volume).
+#[test]
+fn parallel_sweep_samples_the_serial_distribution() {
+    let sweeps = 20_000;
+    let serial = vesicle_moments(3, 0, sweeps, 3, |_| {});
+    eprintln!("serial vs parallel:");
+    let parallel = vesicle_moments(3, 2, sweeps, 4, |_| {});
+    let good = max_sigma(&serial, &parallel, &VESICLE);
+    assert!(good < 4.0, "parallel vs serial: {good:.1} σ");
+    eprintln!("serial vs broken (stale previews trusted):");
+    let broken = vesicle_moments(3, 2, sweeps, 4, |p| p.trust_stale = true);
+    let bad = max_sigma(&serial, &broken, &VESICLE);
+    assert!(
+        bad > 8.0,
+        "the test lacks power: the broken sweep is only {bad:.1} σ off"
+    );
+}
+
+/// The same comparison at 642 nodes (4 domains) and 2562 nodes (16
+/// domains), longer (many minutes; run with `--ignored`; figures in
+/// docs/performance.md).
+#[test]
+#[ignore]
+fn parallel_sweep_samples_the_serial_distribution_long() {
+    for (n_triang, domains, sweeps) in [(7, 4, 20_000), (15, 16, 8_000)] {
+        eprintln!("{n_triang}: serial vs {domains} domains:");
+        let serial = vesicle_moments(n_triang, 0, sweeps, 13, |_| {});
+        let parallel = vesicle_moments(n_triang, domains, sweeps, 14, |_| {});
+        let good = max_sigma(&serial, &parallel, &VESICLE);
+        assert!(good < 4.0, "parallel vs serial: {good:.1} σ");
+    }
+}
