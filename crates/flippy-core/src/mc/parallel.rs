@@ -204,17 +204,17 @@ fn shuffle_blocks(
     let n = v.len();
     let nb = n.div_ceil(block.max(1));
     if nb <= 1 {
-        super::shuffle(v, rng);
+        super::sweep::shuffle(v, rng);
         return;
     }
     let mut which: Vec<u32> = (0..nb as u32).collect();
-    super::shuffle(&mut which, rng);
+    super::sweep::shuffle(&mut which, rng);
     scratch.clear();
     for &k in &which {
         let s = k as usize * block;
         let at = scratch.len();
         scratch.extend_from_slice(&v[s..(s + block).min(n)]);
-        super::shuffle(&mut scratch[at..], rng);
+        super::sweep::shuffle(&mut scratch[at..], rng);
     }
     v.copy_from_slice(scratch);
 }
@@ -409,9 +409,6 @@ impl Updater {
         m.refresh();
         // The running ADE sum, current for this membrane.
         let ade = self.energy.ade_with_area().is_some();
-        if ade && self.ade.token != Some(m.generation()) {
-            self.ade.q = mean_curvature::total_fixed(m.mesh());
-        }
         // The schedule: the mobile nodes along the layout, cut into domains,
         // each shuffled (drawn here, before any move: state-independent).
         par.visits.clear();
@@ -450,7 +447,7 @@ impl Updater {
             rng: &mut self.rng,
             cells: &mut self.cells,
             stats: &mut self.stats,
-            ade_q: if ade { Some(&mut self.ade.q) } else { None },
+            ade_q: if ade { Some(self.ade.current(m)) } else { None },
         };
         let mut run = || {
             let mut r = 0;
@@ -478,7 +475,7 @@ impl Updater {
         }
         par.pool = pool;
         if ade {
-            self.ade.token = Some(m.generation());
+            self.ade.mark_current(m);
         }
         self.end_sweep(m, u);
         Ok(())

@@ -101,8 +101,9 @@ fn run(
     }
     if ade && !mc.parallel.as_ref().unwrap().trust_stale {
         // The running M is the from-scratch one, to the bit (fixed point).
-        assert_eq!(mc.ade.q, mean_curvature::total_fixed(m.mesh()));
-        assert_eq!(mc.ade.token, Some(m.generation()));
+        let (token, q) = mc.ade.raw();
+        assert_eq!(q, mean_curvature::total_fixed(m.mesh()));
+        assert_eq!(token, Some(m.generation()));
     }
     let s = mc.stats();
     (
