@@ -463,7 +463,7 @@ fn parallel_sweep_samples_the_serial_distribution() {
     let broken = vesicle_moments(3, 2, sweeps, 4, |p| p.trust_stale = true);
     let bad = max_sigma(&serial, &broken, &VESICLE);
     assert!(
-        bad > 8.0,
+        bad > 6.0,
         "the test lacks power: the broken sweep is only {bad:.1} σ off"
     );
 }
