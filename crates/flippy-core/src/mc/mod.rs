@@ -24,6 +24,7 @@ mod flip;
 pub mod layout;
 mod metropolis;
 mod node_move;
+mod parallel;
 mod params;
 mod particles;
 pub mod relax;
@@ -93,6 +94,8 @@ pub struct Updater {
     minimal_geometry: bool,
     strict: strict::Strict,
     ade: ade::AdeTrack,
+    /// The parallel move sweep's state (`domains` ≥ 2, see [`parallel`]).
+    parallel: Option<Box<parallel::Parallel>>,
 }
 
 /// Outcome of one attempted update.
@@ -147,6 +150,7 @@ impl Updater {
             minimal_geometry: true,
             strict: strict::Strict::default(),
             ade: ade::AdeTrack::default(),
+            parallel: None,
         };
         u.sync(m);
         Ok(u)
