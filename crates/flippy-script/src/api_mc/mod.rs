@@ -13,7 +13,7 @@ use super::convert::{err, lift, to_array, vec3, SResult};
 use super::handles::{EnergySpec, McHandle, MeshHandle, TraceRow, UserSpec};
 use super::user::InterpretedEnergy;
 use super::{take_stop, Ctx, Stopped};
-use create::{new_state, parse_params, register_state};
+use create::{new_state, parse_parallel, parse_params, register_state, set_parallel};
 use flippy_core::geometry::Membrane;
 use flippy_core::mc::{KindStats, Outcome, Updater, UserRef};
 use flippy_core::mesh::Vec3;
@@ -153,8 +153,10 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             if let Some(e) = c.resume_error.borrow().clone() {
                 return err(e);
             }
+            let parallel = parse_parallel(&params)?;
             let params = parse_params(&c, params)?;
-            let st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            let mut st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            set_parallel(&mut st, &energy, parallel)?;
             register_state(&c, st)
         },
     );
@@ -337,6 +339,20 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     });
     engine.register_get("flip_mode", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.params().flip_mode.name().to_string())
+    });
+    engine.register_get("domains", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.domains() as INT)
+    });
+    engine.register_get("threads", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.threads() as INT)
+    });
+    engine.register_set("threads", |mc: &mut McHandle, v: INT| -> SResult<()> {
+        if v < 1 {
+            return err(format!(
+                "mc.threads = {v}: the number of worker threads must be ≥ 1"
+            ));
+        }
+        lift(mc.write()?.updater.set_threads(v as usize))
     });
     engine.register_get("lowered", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.lowered)
