@@ -1,12 +1,13 @@
 //! The parallel move sweep of one membrane (`domains` ≥ 2): the expensive
-//! part of node moves (geometry preview, bond window, hard core, local ΔE)
+//! part of node moves (bond window, external and ADE ΔE, geometry preview)
 //! computed on several threads, every decision taken serially in a fixed
 //! order with the current global sums.
 //!
 //! **Schedule.** The mobile nodes, listed along the updater's visit layout
 //! (the Morton curve of the positions at creation, fixed for its lifetime),
 //! are cut into `domains` contiguous pieces — compact patches of membrane.
-//! Each sweep shuffles every domain's nodes; batch `r` takes the nodes
+//! Each sweep orders every domain as the serial sweep orders a membrane
+//! (blocks in shuffled order, each shuffled); batch `r` takes the nodes
 //! `r c … r c + c − 1` of every domain in turn, `c = ⌈BATCH / domains⌉`. The
 //! schedule is drawn from the RNG and the fixed layout only, never from the
 //! current state, and every mobile node gets exactly one attempt per sweep:
@@ -14,22 +15,21 @@
 //!
 //! **Speculation, then exact validation.** The calling thread draws the
 //! batch's displacements in batch order; the workers preview every move on
-//! the membrane as the batch found it ([`preview_slot`], a pure function of
+//! the membrane as the batch found it (`preview_slot`, a pure function of
 //! the membrane into the slot). Then the batch is decided node by node, in
 //! order, by the calling thread: if an earlier accepted move of the batch
-//! wrote anything the preview read (its closed neighbourhoods meet the
+//! wrote anything the preview read (its closed neighbourhood meets the
 //! node's: graph distance ≤ 2, which also covers the ADE term's second ring),
 //! the preview is recomputed on the current membrane. ΔE takes the current
-//! global sums
-//! ([`Energy::delta_global`], the running ADE sum M), then the Metropolis
-//! test with the updater's RNG, then the hard core on the current
-//! positions (serial, like the serial sweep's, only for moves that passed),
-//! then the commit. So each decision is exactly
-//! the serial single-node Metropolis step on the current state: the sweep is
-//! a sequential sweep in a state-independent order, whatever the geometry
-//! (bonds outside the window, self-contact) — docs/performance.md, "Parallel
-//! sweep". The test `speculation_changes_no_bit` checks this as bits against
-//! the same schedule run without speculation.
+//! global sums ([`Energy::delta_global`]) and the running ADE sum M, then
+//! the Metropolis test with the updater's RNG, then the hard core on the
+//! current positions (serial, as in the serial sweep, only for moves that
+//! passed), then the commit. So each decision is exactly the serial
+//! single-node Metropolis step on the current state: the sweep is a
+//! sequential sweep in a state-independent order, whatever the geometry
+//! (bonds outside the window, self-contact) — docs/performance.md,
+//! "Parallel move sweep". The test `speculation_changes_no_bit` checks this
+//! as bits against the same schedule run without speculation.
 //!
 //! Results depend on the seed and `domains`, never on the number of threads:
 //! every random number is drawn by the calling thread in a fixed order, and a
