@@ -171,9 +171,10 @@ pub(super) fn hermite_step(x: f64, x0: f64, x1: f64, y0: f64, y1: f64, d0: f64, 
         + (u3 - u2) * h * d1
 }
 
-/// The narrowest point of a stomatocyte's neck: the first place after the outer bulb where
-/// the contour turns from moving towards the axis to moving away from it (`cos ψ` from
-/// negative to positive while `ψ > π`). Returns `(s_n, r_n)` at unit length.
+/// The narrowest point of a neck: the first place after the outer bulb where the contour
+/// turns from moving towards the axis to moving away from it (`cos ψ` from negative to
+/// positive: `ψ` rising through 3π/2 in a stomatocyte's invagination, falling through π/2
+/// at a pear's or dumbbell's waist). Returns `(s_n, r_n)` at unit length.
 pub(super) fn find_neck(psi: &dyn Fn(f64) -> f64) -> Option<(f64, f64)> {
     const SAMPLES: usize = 4000;
     let h = 1.0 / SAMPLES as f64;
@@ -185,7 +186,7 @@ pub(super) fn find_neck(psi: &dyn Fn(f64) -> f64) -> Option<(f64, f64)> {
         let c = p.cos();
         let mid = psi(s - 0.5 * h).cos();
         r += h / 6.0 * (prev_cos + 4.0 * mid + c);
-        if prev_cos < 0.0 && c >= 0.0 && p > PI {
+        if prev_cos < 0.0 && c >= 0.0 {
             return Some((s - h * c / (c - prev_cos), r));
         }
         prev_cos = c;

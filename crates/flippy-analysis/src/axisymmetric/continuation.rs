@@ -166,7 +166,12 @@ impl Continuation {
             };
             let m = self.model.as_ref();
             let attempt = minimise(m, &guess, v_next, STEP_ITERATIONS).and_then(|sol| {
-                check_shape(&m.contour(&sol.x), branch, v_next)?;
+                check_shape(
+                    &m.contour(&sol.x),
+                    branch.name(),
+                    branch.symmetric(),
+                    v_next,
+                )?;
                 let jump = max_psi_difference(m, &sol.x, &guess);
                 if jump > MAX_JUMP {
                     return Err(format!(
@@ -221,8 +226,14 @@ pub(super) fn asymmetry(m: &dyn Model, x: &[f64]) -> f64 {
 }
 
 /// Rejects contours that leave the half plane or cross themselves (the branch has ended
-/// physically, e.g. the discocyte's poles touching).
-pub(super) fn check_shape(points: &[[f64; 2]], branch: Branch, v: f64) -> Result<(), String> {
+/// physically, e.g. the discocyte's poles touching); `branch` names the branch in the
+/// message, and an up–down `symmetric` contour must also keep its poles apart.
+pub(super) fn check_shape(
+    points: &[[f64; 2]],
+    branch: &str,
+    symmetric: bool,
+    v: f64,
+) -> Result<(), String> {
     let n = points.len();
     let seg_cross = |a: [f64; 2], b: [f64; 2], c: [f64; 2], d: [f64; 2]| -> bool {
         let orient = |p: [f64; 2], q: [f64; 2], r: [f64; 2]| {
@@ -244,19 +255,20 @@ pub(super) fn check_shape(points: &[[f64; 2]], branch: Branch, v: f64) -> Result
     // A contour through the axis would cross its mirror image.
     let north = points[0][1];
     let south = points[n - 1][1];
-    if branch.symmetric() && south >= north {
+    if symmetric && south >= north {
         return Err(format!("the {branch} contour's poles touch at v = {v:.4}"));
     }
     Ok(())
 }
 
-/// Re-solves a solution `x` of `coarse` with a model of scheme `fine`, adapted to it.
+/// Re-solves a solution `x` of `coarse` with a model of scheme `fine`, adapted to it;
+/// `branch` names the branch in messages.
 pub(super) fn refine(
     coarse: &dyn Model,
     x: &[f64],
     fine: &Scheme,
     v: f64,
-    branch: Branch,
+    branch: &str,
 ) -> Result<(Rc<dyn Model>, Solution), String> {
     if v == 1.0 {
         // Only the sphere has v = 1; there the volume constraint is degenerate (v is
@@ -285,7 +297,7 @@ pub(super) fn refine(
                 model = next;
             }
             None => {
-                check_shape(&model.contour(&sol.x), branch, v)?;
+                check_shape(&model.contour(&sol.x), branch, fine.symmetric, v)?;
                 return Ok((model, sol));
             }
         }
@@ -301,7 +313,7 @@ pub(super) fn shape_from(
     sol: &Solution,
     v: f64,
     branch: Branch,
-    e: f64,
+    (e, delta_a): (f64, f64),
 ) -> AxisymmetricShape {
     let ev = m
         .eval(&sol.x, false)
@@ -317,6 +329,7 @@ pub(super) fn shape_from(
         v,
         branch,
         reduced_energy: e,
+        delta_a,
         contour,
         area: ev.area * scale * scale,
         volume: ev.volume * scale.powi(3),

@@ -35,3 +35,54 @@ fn print_reference_table() {
         eprintln!("{a}/{b} crossing: {:?}", branch_crossing(a, b, lo, hi, 48));
     }
 }
+
+/// Prints the ADE and bilayer-couple table quoted in docs/ade.md:
+/// `cargo test --release -p flippy-analysis -- --ignored --nocapture print_ade_table`.
+#[test]
+#[ignore]
+fn print_ade_table() {
+    let da0s: Vec<f64> = std::env::var("ADE_DA0")
+        .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![1.0, 1.05, 1.1, 1.2, 1.3, 1.4, 1.5]);
+    let alphas: Vec<f64> = std::env::var("ADE_ALPHA")
+        .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![1.0, 2.0, 4.0]);
+    let poly = std::env::var("ADE_POLYGON").is_ok();
+    for v in [0.9, 0.8] {
+        for b in [Branch::Prolate, Branch::Oblate] {
+            let s = axisymmetric_reference(v, b).unwrap();
+            eprintln!(
+                "bending {b} v = {v}: e = {:.9} da = {:.9}",
+                s.reduced_energy, s.delta_a
+            );
+        }
+        for &alpha in &alphas {
+            for &delta_a0 in &da0s {
+                for b in [AdeBranch::Oblate, AdeBranch::Prolate, AdeBranch::Pear] {
+                    let term = AreaDifference::Elastic { alpha, delta_a0 };
+                    let t = std::time::Instant::now();
+                    match ade_reference(v, b, term) {
+                        Ok(s) => {
+                            let p = if poly {
+                                ade_reference_with(v, b, term, 400, Parametrization::Polygon)
+                                    .map(|p| {
+                                        format!(" polygon {:.9} {:.9}", p.reduced_energy, p.delta_a)
+                                    })
+                                    .unwrap_or_else(|e| format!(" polygon: {e}"))
+                            } else {
+                                String::new()
+                            };
+                            eprintln!(
+                                "ADE v = {v} alpha = {alpha} da0 = {delta_a0} {b:<8}: e = {:.9} e_b = {:.9} da = {:.9} ({:.2?}){p}",
+                                s.reduced_energy, s.bending_energy, s.delta_a, t.elapsed()
+                            )
+                        }
+                        Err(e) => {
+                            eprintln!("ADE v = {v} alpha = {alpha} da0 = {delta_a0} {b:<8}: {e}")
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -64,6 +64,7 @@
 //! (prolate: 4e-8 at `v = 0.3`, 3e-5 at 0.2; raise the resolution for long cigars), and
 //! about 1e-8 for stomatocytes at `v ≥ 0.3` (3e-7 at 0.2).
 
+mod ade;
 mod arc_map;
 mod continuation;
 mod model;
@@ -71,6 +72,8 @@ mod polygon;
 mod solver;
 mod tangent_angle;
 
+#[cfg(test)]
+mod ade_tests;
 #[cfg(test)]
 mod figures;
 #[cfg(test)]
@@ -80,6 +83,11 @@ use std::fmt;
 use std::rc::Rc;
 use std::str::FromStr;
 
+pub use ade::{
+    ade_reference, ade_reference_with, limit_delta_a, AdeBranch, AdeShape, AreaDifference,
+};
+
+use ade::WithAde;
 use arc_map::{find_neck, ArcMap};
 use continuation::{follow_branch, refine, shape_from};
 use model::Model;
@@ -188,6 +196,9 @@ pub struct AxisymmetricShape {
     pub branch: Branch,
     /// `W / (8π)` with `W = ½∫(2H)² dA`: 1 for the sphere, scale free.
     pub reduced_energy: f64,
+    /// Reduced area difference `Δa = M / (4π R₀)` (`M = ∮H dA`, `R₀ = √(A/4π)`; 1 for the
+    /// sphere), the quantity the area-difference energy reads ([`ade_reference`]).
+    pub delta_a: f64,
     /// Generating contour `(r, z)` from the north pole (`r = 0`) to the south pole
     /// (`r = 0`), scaled to area `4π`, `z` shifted so the two poles are placed symmetrically
     /// about `z = 0`.
@@ -279,27 +290,46 @@ pub fn branch_curve_with(
         .zip(path)
         .map(|(&v, (model, x))| match &half {
             None => {
-                let (m, sol) = refine(model.as_ref(), &x, &fine, v, branch)?;
-                Ok(shape_from(m.as_ref(), &sol, v, branch, sol.e))
+                let (m, sol) = refine(model.as_ref(), &x, &fine, v, branch.name())?;
+                let da = delta_a_of(m.as_ref(), &sol.x);
+                Ok(shape_from(m.as_ref(), &sol, v, branch, (sol.e, da)))
             }
             Some(half) => {
-                let (mh, sh) = refine(model.as_ref(), &x, half, v, branch)?;
-                let (m, sol) = refine(mh.as_ref(), &sh.x, &fine, v, branch)?;
+                let (mh, sh) = refine(model.as_ref(), &x, half, v, branch.name())?;
+                let (m, sol) = refine(mh.as_ref(), &sh.x, &fine, v, branch.name())?;
                 // Both errors expand in even powers of h, so this removes the h² term.
-                let e = (4.0 * sol.e - sh.e) / 3.0;
-                Ok(shape_from(m.as_ref(), &sol, v, branch, e))
+                let e = richardson(sol.e, sh.e);
+                let da = richardson(
+                    delta_a_of(m.as_ref(), &sol.x),
+                    delta_a_of(mh.as_ref(), &sh.x),
+                );
+                Ok(shape_from(m.as_ref(), &sol, v, branch, (e, da)))
             }
         })
         .collect()
 }
 
+/// The h⁴ estimate from polygon results at `N` (`fine`) and `N/2` (`half`) segments.
+fn richardson(fine: f64, half: f64) -> f64 {
+    (4.0 * fine - half) / 3.0
+}
+
+/// `Δa` of the contour `x` of `m`.
+fn delta_a_of(m: &dyn Model, x: &[f64]) -> f64 {
+    m.eval(x, false)
+        .expect("a converged solution is a valid contour")
+        .delta_a
+}
+
 /// A discretisation at a given resolution; builds models, adapted to a contour if one is
-/// given (the tangent-angle stomatocyte refines its neck).
+/// given (a tangent-angle stomatocyte or pear refines its neck), with an area-difference
+/// term if one is set.
 #[derive(Clone, Copy)]
 struct Scheme {
     param: Parametrization,
     resolution: usize,
     symmetric: bool,
+    term: Option<AreaDifference>,
 }
 
 impl Scheme {
@@ -308,10 +338,27 @@ impl Scheme {
             param,
             resolution,
             symmetric,
+            term: None,
+        }
+    }
+
+    /// The same scheme with the area-difference `term` added to its models.
+    fn with_term(self, term: AreaDifference) -> Self {
+        Scheme {
+            term: Some(term),
+            ..self
         }
     }
 
     fn build(&self, like: Option<&dyn Fn(f64) -> f64>) -> Rc<dyn Model> {
+        let plain = self.build_plain(like);
+        match self.term {
+            Some(term) => Rc::new(WithAde::new(plain, term)),
+            None => plain,
+        }
+    }
+
+    fn build_plain(&self, like: Option<&dyn Fn(f64) -> f64>) -> Rc<dyn Model> {
         match self.param {
             Parametrization::TangentAngle => {
                 let neck = if self.symmetric {

@@ -108,6 +108,19 @@ impl Model for PolygonModel {
         ge_local[0] += 4.0 * theta[0];
         ge_local[n - 1] -= 4.0 * south;
         let ia: f64 = h * r[1..n].iter().sum::<f64>();
+        // I_M = ∫(ψ′r + sin ψ) ds by the same vertex rule. Its integrand vanishes at the
+        // poles like 2ψ′s, so no cap term is needed (a conical tip has finite M).
+        let mut im = 0.0;
+        let mut gm_local = vec![0.0; n];
+        let mut gm_r = vec![0.0; n + 1];
+        for i in 1..n {
+            let kappa = (theta[i] - theta[i - 1]) / h;
+            let (sm, cm) = (0.5 * (theta[i] + theta[i - 1])).sin_cos();
+            im += h * (kappa * r[i] + sm);
+            gm_local[i] += r[i] + 0.5 * h * cm;
+            gm_local[i - 1] += -r[i] + 0.5 * h * cm;
+            gm_r[i] = h * kappa;
+        }
         // Exact volume of the polygon of revolution: a cone frustum per segment.
         let mut iv = 0.0;
         let mut gv_local = vec![0.0; n];
@@ -120,7 +133,7 @@ impl Model for PolygonModel {
             gv_r[j] += h * st * (2.0 * r[j] + r[j + 1]) / 3.0;
             gv_r[j + 1] += h * st * (r[j] + 2.0 * r[j + 1]) / 3.0;
         }
-        let values = Eval::from_integrals(iw, ia, iv, closure);
+        let values = Eval::from_integrals(iw, ia, iv, im, closure);
         if !gradients {
             return Some(values);
         }
@@ -145,8 +158,15 @@ impl Model for PolygonModel {
             .collect();
         let grad_ia = self.fold(pull(&vec![0.0; n], &ga_r, 1.0));
         let grad_iv = self.fold(pull(&gv_local, &gv_r, 1.0));
+        let grad_im = self.fold(pull(&gm_local, &gm_r, 1.0));
         let grad_closure = self.fold(theta.iter().map(|t| -h * t.sin()).collect());
-        Some(values.with_gradients((ia, &grad_ia), (iv, &grad_iv), grad_e, grad_closure))
+        Some(values.with_gradients(
+            (ia, &grad_ia),
+            (iv, &grad_iv),
+            (im, &grad_im),
+            grad_e,
+            grad_closure,
+        ))
     }
 
     fn project(&self, psi: &dyn Fn(f64) -> f64) -> Vec<f64> {

@@ -25,6 +25,7 @@ pub(super) fn constraints(m: &dyn Model, ev: &Eval, v_target: f64) -> Vec<f64> {
     if m.needs_closure() {
         c.push(ev.closure);
     }
+    c.extend(ev.couple);
     c
 }
 
@@ -32,6 +33,9 @@ pub(super) fn jacobian<'a>(m: &dyn Model, ev: &'a Eval) -> Vec<&'a [f64]> {
     let mut j = vec![ev.grad_v.as_slice()];
     if m.needs_closure() {
         j.push(ev.grad_closure.as_slice());
+    }
+    if ev.couple.is_some() {
+        j.push(ev.grad_delta_a.as_slice());
     }
     j
 }

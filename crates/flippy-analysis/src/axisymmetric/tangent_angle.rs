@@ -173,14 +173,15 @@ impl Model for SineModel {
         if r.iter().any(|&ri| ri <= 0.0 || !ri.is_finite()) {
             return None;
         }
-        let (mut ia, mut iv, mut iw) = (0.0, 0.0, 0.0);
+        let (mut ia, mut iv, mut iw, mut im) = (0.0, 0.0, 0.0, 0.0);
         for i in 0..n {
             let q = dpsi[i] * r[i] + sn[i];
             ia += self.w[i] * r[i];
             iv += self.w[i] * r[i] * r[i] * sn[i];
             iw += self.w[i] * q * q / r[i];
+            im += self.w[i] * q;
         }
-        let values = Eval::from_integrals(iw, ia, iv, closure);
+        let values = Eval::from_integrals(iw, ia, iv, im, closure);
         if !gradients {
             return Some(values);
         }
@@ -211,9 +212,17 @@ impl Model for SineModel {
         let fsn_v: Vec<f64> = r.iter().map(|r| r * r).collect();
         let fr_v: Vec<f64> = (0..n).map(|i| 2.0 * r[i] * sn[i]).collect();
         let grad_iv = grad_of(&zeros, &fsn_v, &fr_v);
+        // I_M = Σ w (ψ′r + sin ψ).
+        let grad_im = grad_of(&r, &ones, &dpsi);
         let alpha_c: Vec<f64> = (0..n).map(|i| -self.w[i] * sn[i]).collect();
         let grad_closure = self.to_modes(&alpha_c, &zeros);
-        Some(values.with_gradients((ia, &grad_ia), (iv, &grad_iv), grad_e, grad_closure))
+        Some(values.with_gradients(
+            (ia, &grad_ia),
+            (iv, &grad_iv),
+            (im, &grad_im),
+            grad_e,
+            grad_closure,
+        ))
     }
 
     fn project(&self, psi: &dyn Fn(f64) -> f64) -> Vec<f64> {

@@ -28,9 +28,20 @@ fn check_gradients(m: &dyn Model, x: &[f64]) {
         let ep = m.eval(&xp, false).unwrap();
         xp[k] -= 2.0 * h;
         let em = m.eval(&xp, false).unwrap();
-        let fd = [ep.e - em.e, ep.v - em.v, ep.closure - em.closure].map(|d| d / (2.0 * h));
-        let an = [ev.grad_e[k], ev.grad_v[k], ev.grad_closure[k]];
-        for q in 0..3 {
+        let fd = [
+            ep.e - em.e,
+            ep.v - em.v,
+            ep.closure - em.closure,
+            ep.delta_a - em.delta_a,
+        ]
+        .map(|d| d / (2.0 * h));
+        let an = [
+            ev.grad_e[k],
+            ev.grad_v[k],
+            ev.grad_closure[k],
+            ev.grad_delta_a[k],
+        ];
+        for q in 0..4 {
             assert!(
                 (fd[q] - an[q]).abs() < 1e-6 * (1.0 + an[q].abs()),
                 "variable {k}, quantity {q}: finite difference {} vs analytic {}",

@@ -344,6 +344,26 @@ pub(super) fn mesh_quantity(m: &Membrane, q: MeshQuantity) -> f64 {
     }
 }
 
+/// `mesh.integrated_mean_curvature` (or, `reduced`, `mesh.delta_a`) as the interpreter
+/// computes it: the edge-form M from scratch (every evaluation walks the mesh), Δa with
+/// the instantaneous area; an error on a framed patch, whose rim edges have one triangle.
+#[inline(never)]
+pub(super) fn mean_curvature(m: &Membrane, reduced: bool) -> Result<f64, &'static str> {
+    use crate::geometry::mean_curvature::{integrated_mean_curvature, supports};
+    if !supports(m.mesh()) {
+        return Err(
+            "integrated_mean_curvature: a framed patch's rim edges have one \
+                    triangle, so M is not defined; use a closed mesh or a periodic patch",
+        );
+    }
+    let q = integrated_mean_curvature(m.mesh());
+    Ok(if reduced {
+        crate::energy::reduced_area_difference(q, m.area())
+    } else {
+        q
+    })
+}
+
 #[inline(never)]
 pub(super) fn node_quantity(m: &Membrane, i: usize, q: NodeQuantity) -> f64 {
     let g = m.node(i);

@@ -237,6 +237,11 @@ impl CodeGen {
                 });
                 d
             }
+            FloatExpr::MeanCurvature(reduced, line) => {
+                let d = self.dst(dst, 0);
+                self.emit(Op::FMeanCurvature(d, *reduced, *line));
+                d
+            }
             FloatExpr::Node(q) => {
                 let d = self.dst(dst, 0);
                 self.emit(Op::FNode(d, *q));

@@ -14,6 +14,9 @@ pub(super) enum FloatExpr {
     Const(f64),
     Local(u32),
     Mesh(MeshQuantity),
+    /// `mesh.integrated_mean_curvature` (`true`: `mesh.delta_a`), which fails on a
+    /// framed patch; the `u32` is its source line.
+    MeanCurvature(bool, u32),
     Node(NodeQuantity),
     Int(Box<IntExpr>),
     Add(Box<(FloatExpr, FloatExpr)>),

@@ -32,7 +32,8 @@
 //!   is_even`, flippy's `sqr`, and the constants `PI()` and `E()`; Rhai has no
 //!   `pow` function, powers are written `x ** y`;
 //! * reads of the three arguments: `mesh.{area, volume, unit_bending_energy,
-//!   helfrich_sum, reduced_volume, nodes}`, `node.{area, volume,
+//!   helfrich_sum, reduced_volume, integrated_mean_curvature, delta_a, nodes}` (the
+//!   last two walk the mesh, as in the interpreter), `node.{area, volume,
 //!   unit_bending_energy, mean_curvature, c0, energy, x, y, z, valence, id,
 //!   frame}` and `node.pos[k]`, `node.normal[k]`, `node.curvature[k]` with a
 //!   constant `k`, and `params.key` / `params["key"]` (also nested maps),

@@ -158,6 +158,10 @@ impl Compiler {
                 "unit_bending_energy" => Value::Float(FloatExpr::Mesh(MeshQuantity::UnitBending)),
                 "helfrich_sum" => Value::Float(FloatExpr::Mesh(MeshQuantity::Helfrich)),
                 "reduced_volume" => Value::Float(FloatExpr::Mesh(MeshQuantity::ReducedVolume)),
+                "integrated_mean_curvature" => {
+                    Value::Float(FloatExpr::MeanCurvature(false, line_no(pos)))
+                }
+                "delta_a" => Value::Float(FloatExpr::MeanCurvature(true, line_no(pos))),
                 "nodes" => Value::Int(IntExpr::MeshNodes),
                 "edges" | "triangles" => return unsupported(pos, format!("`mesh.{name}` is")),
                 other => return fail(pos, format!("the mesh has no property `{other}`")),

@@ -2,8 +2,8 @@
 //! executes it against a `&Membrane`, without allocation.
 
 use super::builtins::{
-    mesh_quantity, node_quantity, BoolBitOp, Comparison, FloatFn1, FloatFn2, FloatPredicate,
-    FloatToInt, IntBinOp, IntPredicate, IntUnOp, MeshQuantity, NodeQuantity,
+    mean_curvature, mesh_quantity, node_quantity, BoolBitOp, Comparison, FloatFn1, FloatFn2,
+    FloatPredicate, FloatToInt, IntBinOp, IntPredicate, IntUnOp, MeshQuantity, NodeQuantity,
 };
 use crate::geometry::Membrane;
 use rhai::INT;
@@ -27,6 +27,8 @@ pub(super) enum Op {
     FVolume(Reg),
     FUnitBending(Reg),
     FMesh(Reg, MeshQuantity),
+    /// M or (`true`) Δa; the `u32` is the source line for the framed-patch error.
+    FMeanCurvature(Reg, bool, u32),
     FNode(Reg, NodeQuantity),
     FMov(Reg, Reg),
     FOfI(Reg, Reg),
@@ -76,6 +78,10 @@ pub(super) fn execute(
             Op::FVolume(d) => f[d as usize] = m.volume(),
             Op::FUnitBending(d) => f[d as usize] = m.unit_bending_energy(),
             Op::FMesh(d, q) => f[d as usize] = mesh_quantity(m, q),
+            Op::FMeanCurvature(d, reduced, line) => {
+                f[d as usize] =
+                    mean_curvature(m, reduced).map_err(|what| RuntimeError { what, line })?
+            }
             Op::FNode(d, q) => f[d as usize] = node_quantity(m, node, q),
             Op::FMov(d, x) => f[d as usize] = f[x as usize],
             Op::FOfI(d, x) => f[d as usize] = i[x as usize] as f64,
@@ -156,7 +162,7 @@ pub(super) fn execute(
     })
 }
 
-/// A run-time error (only integer arithmetic can fail).
+/// A run-time error (integer arithmetic, or M on a framed patch).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct RuntimeError {
     pub(super) what: &'static str,
