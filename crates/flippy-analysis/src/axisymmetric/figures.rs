@@ -48,7 +48,29 @@ fn print_ade_table() {
         .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
         .unwrap_or_else(|_| vec![1.0, 2.0, 4.0]);
     let poly = std::env::var("ADE_POLYGON").is_ok();
-    for v in [0.9, 0.8] {
+    let vs: Vec<f64> = std::env::var("ADE_V")
+        .map(|s| s.split(',').map(|x| x.trim().parse().unwrap()).collect())
+        .unwrap_or_else(|_| vec![0.9, 0.8]);
+    let branches: Vec<AdeBranch> = [AdeBranch::Oblate, AdeBranch::Prolate, AdeBranch::Pear]
+        .into_iter()
+        .filter(|b| std::env::var("ADE_BRANCHES").map_or(true, |s| s.contains(b.name())))
+        .collect();
+    if let Ok(das) = std::env::var("ADE_BC") {
+        for &v in &vs {
+            for da in das.split(',').map(|x| x.trim().parse::<f64>().unwrap()) {
+                for &b in &branches {
+                    match ade_reference(v, b, AreaDifference::Couple { delta_a: da }) {
+                        Ok(s) => {
+                            eprintln!("BC v = {v} da = {da} {b:<8}: e = {:.9}", s.reduced_energy)
+                        }
+                        Err(e) => eprintln!("BC v = {v} da = {da} {b:<8}: {e}"),
+                    }
+                }
+            }
+        }
+        return;
+    }
+    for v in vs {
         for b in [Branch::Prolate, Branch::Oblate] {
             let s = axisymmetric_reference(v, b).unwrap();
             eprintln!(
@@ -58,7 +80,7 @@ fn print_ade_table() {
         }
         for &alpha in &alphas {
             for &delta_a0 in &da0s {
-                for b in [AdeBranch::Oblate, AdeBranch::Prolate, AdeBranch::Pear] {
+                for &b in &branches {
                     let term = AreaDifference::Elastic { alpha, delta_a0 };
                     let t = std::time::Instant::now();
                     match ade_reference(v, b, term) {
