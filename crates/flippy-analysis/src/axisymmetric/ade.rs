@@ -30,7 +30,8 @@ use super::continuation::{asymmetry, check_shape, max_psi_difference, refine, sh
 use super::continuation::{follow_branch, MAX_JUMP};
 use super::model::{Eval, Model};
 use super::solver::{minimise, multipliers, MAX_ITERATIONS, STEP_ITERATIONS};
-use super::{richardson, Branch, Parametrization, Scheme, COARSE_MODES, COARSE_SEGMENTS};
+use super::{richardson, AxisymmetricError, Branch, Parametrization, Scheme};
+use super::{COARSE_MODES, COARSE_SEGMENTS};
 use super::{COARSE_SEGMENTS_NECK, MIN_STEP};
 use std::f64::consts::PI;
 use std::fmt;
@@ -232,13 +233,28 @@ impl Model for WithAde {
 /// Errors if `v` is outside `(0, 1]`, a parameter is out of range, the continuation
 /// cannot reach the requested term (the branch ends or turns back at a fold), or no pear
 /// bifurcates on the way; the message says which.
-pub fn ade_reference(v: f64, branch: AdeBranch, term: AreaDifference) -> Result<AdeShape, String> {
+pub fn ade_reference(
+    v: f64,
+    branch: AdeBranch,
+    term: AreaDifference,
+) -> Result<AdeShape, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
     ade_reference_with(v, branch, term, p.default_resolution(), p)
 }
 
 /// As [`ade_reference`] with an explicit discretisation and resolution.
 pub fn ade_reference_with(
+    v: f64,
+    branch: AdeBranch,
+    term: AreaDifference,
+    resolution: usize,
+    param: Parametrization,
+) -> Result<AdeShape, AxisymmetricError> {
+    solve(v, branch, term, resolution, param).map_err(AxisymmetricError::Ade)
+}
+
+/// [`ade_reference_with`] with the message of what went wrong.
+fn solve(
     v: f64,
     branch: AdeBranch,
     term: AreaDifference,
@@ -289,17 +305,19 @@ pub fn ade_reference_with(
                 ));
             }
         }
-        let shape = super::axisymmetric_reference_with(v, branch.base(), resolution, param)?;
+        let shape = super::axisymmetric_reference_with(v, branch.base(), resolution, param)
+            .map_err(|e| e.to_string())?;
         return Ok(package(shape, branch, term, false));
     }
     // 1. Bending only, at the coarse resolution.
     let coarse_sym = Scheme::new(param, coarse_res, true);
-    let mut path = follow_branch(&coarse_sym, branch.base(), &[v])?;
+    let mut path = follow_branch(&coarse_sym, branch.base(), &[v]).map_err(|e| e.to_string())?;
     let (model, x) = path.remove(0);
     let start = delta_a_of(model.as_ref(), &x);
     // 2.–3. Continuation in the term's parameter.
     let mut state = TermContinuation {
         plain: model,
+        base: branch.base(),
         x,
         p: start,
         prev: None,
@@ -368,14 +386,17 @@ pub fn ade_reference_with(
     let coarse_model = WithAde::new(state.plain.clone(), term);
     let shape = match param {
         Parametrization::TangentAngle => {
-            let (m, sol) = refine(&coarse_model, &state.x, &fine, v, &label)?;
+            let (m, sol) = refine(&coarse_model, &state.x, &fine, v, branch.base())
+                .map_err(|e| format!("{label}: {e}"))?;
             let ev = m.eval(&sol.x, false).expect("a converged contour is valid");
             shape_from(m.as_ref(), &sol, v, branch.base(), (sol.e, ev.delta_a))
         }
         Parametrization::Polygon => {
             let half = Scheme::new(param, fine_res / 2, !asym).with_term(term);
-            let (mh, sh) = refine(&coarse_model, &state.x, &half, v, &label)?;
-            let (m, sol) = refine(mh.as_ref(), &sh.x, &fine, v, &label)?;
+            let (mh, sh) = refine(&coarse_model, &state.x, &half, v, branch.base())
+                .map_err(|e| format!("{label}: {e}"))?;
+            let (m, sol) = refine(mh.as_ref(), &sh.x, &fine, v, branch.base())
+                .map_err(|e| format!("{label}: {e}"))?;
             let e = richardson(sol.e, sh.e);
             let da = richardson(
                 delta_a_of(m.as_ref(), &sol.x),
@@ -491,6 +512,8 @@ const MIN_PEAR_ASYMMETRY: f64 = 1e-3;
 struct TermContinuation {
     /// The model without the term (the term is added per step).
     plain: Rc<dyn Model>,
+    /// The bending-only branch it started on (names it in shape errors).
+    base: Branch,
     x: Vec<f64>,
     p: f64,
     prev: Option<(Vec<f64>, f64)>,
@@ -555,8 +578,10 @@ impl TermContinuation {
                 None => self.x.clone(),
             };
             let m = WithAde::new(self.plain.clone(), term.with_parameter(p_next));
-            let attempt = minimise(&m, &guess, v, STEP_ITERATIONS).and_then(|sol| {
-                check_shape(&m.contour(&sol.x), label, !self.asymmetric, v)?;
+            let attempt = minimise(&m, &guess, v, STEP_ITERATIONS).map_err(|e| e.to_string());
+            let attempt = attempt.and_then(|sol| {
+                check_shape(&m.contour(&sol.x), self.base, !self.asymmetric, v)
+                    .map_err(|e| e.to_string())?;
                 let jump = max_psi_difference(&m, &sol.x, &guess);
                 if jump > MAX_JUMP {
                     return Err(format!(
@@ -622,7 +647,7 @@ impl TermContinuation {
             return Ok(());
         };
         if asymmetry(&m, &sol.x) >= MIN_KICK_ASYMMETRY
-            && check_shape(&m.contour(&sol.x), "pear", false, v).is_ok()
+            && check_shape(&m.contour(&sol.x), self.base, false, v).is_ok()
         {
             self.plain = plain;
             self.x = sol.x;

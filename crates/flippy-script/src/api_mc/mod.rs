@@ -1,438 +1,27 @@
 //! Script functions for the Metropolis updater: creation (and resuming from a
 //! checkpoint), sweeps, single-node updates, run loops with traces, statistics.
+//!
+//! This file registers the functions and runs the loops; `create` builds an
+//! updater and `resume` handles checkpoints and resumed runs.
 
-use super::convert::{err, lift, to_array, vec3, Params, SResult};
-use super::handles::{EnergySpec, McHandle, McState, MeshHandle, TraceRow, UserSpec};
-use super::replay::Advance;
+mod create;
+mod resume;
+
+pub use resume::{capture_state, write_checkpoint, write_run_checkpoint};
+
+use super::convert::{err, lift, to_array, vec3, SResult};
+use super::handles::{EnergySpec, McHandle, MeshHandle, TraceRow, UserSpec};
 use super::user::InterpretedEnergy;
-use super::{lower, take_stop, Ctx, Stopped};
-use crate::geometry::Membrane;
-use crate::io::checkpoint::{Checkpoint, UpdaterOrigin};
-use crate::mc::{BondRule, FlipMode, KindStats, McParams, MoveShape, Outcome, Updater, UserRef};
-use crate::mesh::{Mesh, Vec3};
-use crate::spatial::{self, CellList};
+use super::{take_stop, Ctx, Stopped};
+use create::{new_state, parse_parallel, parse_params, register_state, set_parallel};
+use flippy_core::geometry::Membrane;
+use flippy_core::mc::{KindStats, Outcome, Updater, UserRef};
+use flippy_core::mesh::Vec3;
+use resume::{advance, log_change, resume_into, skipped, sweeps_of};
 use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext, Position, INT};
-use std::cell::RefCell;
 use std::path::Path;
 use std::rc::Rc;
 use std::time::Instant;
-
-const MC_KEYS: &[&str] = &[
-    "kT",
-    "seed",
-    "l_min",
-    "l_max",
-    "step",
-    "move_shape",
-    "flip_mode",
-    "bond_rule",
-    "min_valence",
-    "max_valence",
-    "hard_core",
-    "strict_self_avoidance",
-    "frame_tension",
-    "box_step",
-];
-
-fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
-    let p = Params::new("metropolis", map, MC_KEYS)?;
-    let l_min = p.positive("l_min", None)?;
-    let l_max = p.positive("l_max", None)?;
-    let mut params = McParams {
-        kt: p.non_negative("kT", Some(1.0))?,
-        l_min,
-        l_max,
-        step: p.positive("step", Some(l_min / 8.0))?,
-        move_shape: match p.opt_str("move_shape")?.as_deref() {
-            None | Some("cube") => MoveShape::Cube,
-            Some("ball") => MoveShape::Ball,
-            Some(o) => {
-                return err(format!(
-                    "metropolis: unknown move_shape \"{o}\"; valid: \"cube\", \"ball\""
-                ))
-            }
-        },
-        bond_rule: match p.opt_str("bond_rule")? {
-            None => BondRule::Toward,
-            Some(s) => lift(BondRule::parse(&s))?,
-        },
-        flip_mode: match p.opt_str("flip_mode")? {
-            None => FlipMode::UniformEdge,
-            Some(s) => lift(FlipMode::parse(&s))?,
-        },
-        min_valence: p.opt_uint("min_valence")?.unwrap_or(4) as usize,
-        max_valence: p.opt_uint("max_valence")?.map(|v| v as usize),
-        hard_core: p.bool_or("hard_core", true)?,
-        strict_self_avoidance: p.bool_or("strict_self_avoidance", false)?,
-        frame_tension: p.opt_f64("frame_tension")?,
-        box_step: p.positive("box_step", Some(0.01))?,
-        seed: p.opt_uint("seed")?.unwrap_or(1),
-    };
-    if let Some(s) = ctx.opts.seed {
-        params.seed = s;
-    }
-    lift(params.validate().map_err(|e| format!("metropolis: {e}")))?;
-    Ok(params)
-}
-
-/// Meshes up to this many nodes are checked for overlaps pair by pair at
-/// setup (a few milliseconds); larger ones through a cell list.
-const BRUTE_FORCE_NODES: usize = 2000;
-
-/// A pair of non-bonded nodes closer than `l_min`, with their distance: the
-/// closest pair on small meshes, the first one found on large ones.
-///
-/// With hard beads such a start is a trap, not a state: every move of either
-/// node is rejected while they overlap, so the run would silently freeze them.
-fn first_overlap(mesh: &Mesh, l_min: f64) -> Option<(usize, usize, f64)> {
-    let n = mesh.n_nodes();
-    let pair = |i: usize, j: usize| (!mesh.bonded(i, j)).then(|| (i, j, mesh.delta(i, j).norm()));
-    if n <= BRUTE_FORCE_NODES {
-        // The engine's own brute-force check screens; only a bad start pays
-        // for finding which pair it is.
-        if spatial::min_nonbonded_distance(mesh) >= l_min {
-            return None;
-        }
-        return (0..n)
-            .flat_map(|i| (i + 1..n).filter_map(move |j| pair(i, j)))
-            .filter(|&(_, _, d)| d < l_min)
-            .min_by(|a, b| a.2.total_cmp(&b.2));
-    }
-    let cells = CellList::new(mesh, l_min);
-    let l2 = l_min * l_min;
-    (0..n).find_map(|i| {
-        let p = mesh.position(i);
-        let hit = cells.any_within(mesh, &p, l2, |j| {
-            j as usize <= i || mesh.bonded(i, j as usize)
-        });
-        if !hit {
-            return None;
-        }
-        (i + 1..n)
-            .filter_map(|j| pair(i, j))
-            .find(|&(_, _, d)| d < l_min)
-    })
-}
-
-/// Make an updater state (trying to lower a user energy to native code).
-fn new_state(
-    ctx_rhai: &NativeCallContext,
-    ctx: &Ctx,
-    mesh: &MeshHandle,
-    energy: &EnergySpec,
-    params: McParams,
-) -> SResult<McState> {
-    let m = mesh.read()?;
-    super::api_mesh::positions_in_range("metropolis", m.mesh().positions())?;
-    if params.hard_core {
-        if let Some((i, j, d)) = first_overlap(m.mesh(), params.l_min) {
-            return err(format!(
-                "metropolis: nodes {i} and {j} are not bonded but only {d:.6} apart, closer than l_min = {}: \
-                 the hard beads overlap at the start and could never separate; move them apart, scale the mesh up, \
-                 lower l_min, or pass hard_core: false",
-                params.l_min
-            ));
-        }
-    }
-    if params.strict_self_avoidance {
-        // The check keeps a clean surface clean; it cannot undo a start that
-        // already passes through itself.
-        let found = lift(
-            crate::analysis::intersect::self_intersections(m.mesh())
-                .map_err(|e| format!("metropolis: strict_self_avoidance: {e}")),
-        )?;
-        if let Some(&[a, b]) = found.pairs.first() {
-            let tris = m.mesh().triangles();
-            return err(format!(
-                "metropolis: strict_self_avoidance: the starting mesh already intersects itself ({} triangle pairs, e.g. faces {:?} and {:?}); start from a surface without intersections",
-                found.count(),
-                tris[a],
-                tris[b]
-            ));
-        }
-    }
-    let mut updater = lift(Updater::new(&m, energy.native.clone(), params.clone()))?;
-    let mut lowered = false;
-    if let Some(spec) = &energy.user {
-        match lower::lower_or_reject(ctx_rhai, spec) {
-            Ok(native) => {
-                updater.user = Some(native);
-                lowered = true;
-            }
-            Err(lower::LowerFailure::Invalid(why)) => {
-                return err(format!(
-                    "metropolis: energy function `{}`: {why}",
-                    spec.fnptr.fn_name()
-                ))
-            }
-            Err(lower::LowerFailure::Unsupported(why)) => ctx.notice(format!(
-                "notice: energy function `{}` runs in the Rhai interpreter (slower): {why}",
-                spec.fnptr.fn_name()
-            )),
-        }
-    }
-    let outside = updater.bonds_outside_window(&m);
-    if outside > 0 && !ctx.opts.quiet {
-        ctx.notice(format!(
-            "setup: {outside} of {} bonds start outside [l_min, l_max] = [{}, {}]; moves may only bring them closer",
-            m.mesh().n_edges(),
-            params.l_min,
-            params.l_max
-        ));
-    }
-    if let Some(w) = params.warning() {
-        ctx.notice(w);
-    }
-    Ok(McState {
-        updater,
-        mesh: mesh.0.clone(),
-        user: energy.user.clone(),
-        lowered,
-        trace: Vec::new(),
-        last_counts: [0; 4],
-    })
-}
-
-/// Register a new updater with the run (its record in checkpoints); in a
-/// resumed run, check it against the checkpoint's and install the
-/// checkpointed state if it is already due.
-fn register_state(ctx: &Ctx, st: McState) -> SResult<McHandle> {
-    let origin = {
-        let m = st.mesh.borrow();
-        UpdaterOrigin {
-            params: st.updater.params().clone(),
-            energy: st.updater.energy.clone(),
-            user_energy: st.user.as_ref().map(|u| u.fnptr.fn_name().to_string()),
-            nodes: m.n_nodes(),
-            boundary: m.mesh().boundary(),
-        }
-    };
-    let sweeps = st.updater.sweeps();
-    let h = McHandle(Rc::new(RefCell::new(st)));
-    ctx.updaters.borrow_mut().push(Rc::downgrade(&h.0));
-    let due = lift(ctx.run.borrow_mut().created(&h, origin, sweeps))?;
-    if let Some(ck) = due {
-        install(ctx, &h, &ck)?;
-    }
-    Ok(h)
-}
-
-/// Put a checkpointed updater state in place of a replayed updater's: the
-/// membrane, RNG, statistics, trace and native energy (moved particles,
-/// shifted traps) all come from the checkpoint; `kT` and `step` are the
-/// replay's, which made the same assignments the checkpointed run did up to
-/// this point (and a schedule may have made more since its checkpoint).
-fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> {
-    let file = ctx
-        .opts
-        .resume
-        .as_ref()
-        .map_or("--resume".to_string(), |p| p.display().to_string());
-    let in_file = |e: String| format!("{file}: {e}");
-    let mut st = mc.write()?;
-    // Mobile particles have moved since the script placed them: their
-    // centres are state and come from the checkpoint; nothing else may differ.
-    if !ck.energy.same_up_to_particle_centers(&st.updater.energy) {
-        let mut diffs = Vec::new();
-        crate::io::checkpoint::json_differences(
-            "energy",
-            &serde_json::to_value(&ck.energy).unwrap_or_default(),
-            &serde_json::to_value(&st.updater.energy).unwrap_or_default(),
-            &mut diffs,
-        );
-        return err(in_file(format!(
-            "the checkpoint was written with a different energy than this script builds: {}",
-            diffs.join("; ")
-        )));
-    }
-    let membrane = lift(ck.membrane().map_err(in_file))?;
-    let mut state = ck.updater.clone();
-    state.params.kt = st.updater.params().kt;
-    state.params.step = st.updater.params().step;
-    let user = st.updater.user.take();
-    {
-        let mut m = st
-            .mesh
-            .try_borrow_mut()
-            .or_else(|_| err("--resume: the mesh is in use"))?;
-        *m = membrane;
-    }
-    let m = st.mesh.clone();
-    let m = m.borrow();
-    let mut updater =
-        lift(Updater::new(&m, ck.energy.clone(), state.params.clone()).map_err(in_file))?;
-    updater.user = user;
-    lift(updater.restore(&m, state).map_err(in_file))?;
-    st.updater = updater;
-    st.trace = serde_json::from_value(ck.extra.get("trace").cloned().unwrap_or_default())
-        .unwrap_or_default();
-    st.last_counts =
-        serde_json::from_value(ck.extra.get("last_counts").cloned().unwrap_or_default())
-            .unwrap_or_default();
-    if !ctx.opts.quiet && !ctx.run.borrow().replaying() {
-        if let Some(p) = &ctx.opts.resume {
-            eprintln!(
-                "resumed from {} at sweep {}",
-                p.display(),
-                st.updater.sweeps()
-            );
-        }
-    }
-    Ok(())
-}
-
-/// How many of `n` sweeps `mc` runs for real (in a resumed run, the ones
-/// before the checkpoint are fast-forwarded), installing the checkpointed
-/// state when the call reaches it.
-fn advance(ctx: &Ctx, mc: &McHandle, n: u64) -> SResult<u64> {
-    let step = lift(ctx.run.borrow_mut().advance(mc, n))?;
-    match step {
-        Advance::Run(k) => Ok(k),
-        Advance::InstallThenRun(ck, k) => {
-            install(ctx, mc, &ck)?;
-            Ok(k)
-        }
-    }
-}
-
-/// Whether single-node calls on `mc` are skipped (fast-forwarding).
-fn skipped(ctx: &Ctx, mc: &McHandle) -> bool {
-    ctx.run.borrow().skips(mc)
-}
-
-/// The sweep count a script sees (virtual while fast-forwarding).
-fn sweeps_of(ctx: &Ctx, mc: &McHandle) -> SResult<u64> {
-    match ctx.run.borrow().virtual_sweeps(mc) {
-        Some(n) => Ok(n),
-        None => Ok(mc.read()?.updater.sweeps()),
-    }
-}
-
-/// Log `mc.kT = …` / `mc.step = …` (a resumed run checks it against the
-/// checkpointed run's assignments).
-fn log_change(ctx: &Ctx, mc: &McHandle, name: &str, value: f64) -> SResult<()> {
-    let sweep = mc.read()?.updater.sweeps();
-    lift(ctx.run.borrow_mut().changed(mc, name, value, sweep))
-}
-
-/// Each energy term and parameter that differs between a checkpoint's
-/// energy and the script's, as `term.parameter: value in the checkpoint,
-/// value now` (mobile particles' centres are state, not a difference).
-pub(crate) fn energy_differences(
-    saved: &crate::energy::Energy,
-    now: &crate::energy::Energy,
-) -> Vec<String> {
-    let json = |e: &crate::energy::Energy| {
-        let mut e = e.clone();
-        for q in e.particles.iter_mut().filter(|q| q.mobile()) {
-            q.center = [0.0; 3];
-        }
-        serde_json::to_value(e).unwrap_or_default()
-    };
-    let mut out = Vec::new();
-    crate::io::checkpoint::json_differences("", &json(saved), &json(now), &mut out);
-    out
-}
-
-/// Replace `mesh`'s membrane with the checkpoint's and restore the updater.
-fn resume_into(
-    ctx_rhai: &NativeCallContext,
-    ctx: &Ctx,
-    mesh: &MeshHandle,
-    energy: &EnergySpec,
-    path: &Path,
-) -> SResult<McHandle> {
-    let ck = lift(Checkpoint::load(path))?;
-    // Mobile particles have moved since the script placed them: their
-    // centres are state and come from the checkpoint.
-    if !ck.energy.same_up_to_particle_centers(&energy.native) {
-        return err(format!(
-            "{}: the checkpoint was written with a different energy than this script builds: {}",
-            path.display(),
-            energy_differences(&ck.energy, &energy.native).join("; ")
-        ));
-    }
-    let saved_user = ck
-        .extra
-        .get("user_energy")
-        .and_then(|v| v.as_str())
-        .map(|s| s.to_string());
-    let this_user = energy.user.as_ref().map(|u| u.fnptr.fn_name().to_string());
-    if saved_user != this_user {
-        return err(format!(
-            "{}: the checkpoint used user energy {:?} but the script passes {:?}",
-            path.display(),
-            saved_user,
-            this_user
-        ));
-    }
-    // Name the file in every error: a bad checkpoint is the user's first suspect.
-    let in_file = |e: String| format!("{}: {e}", path.display());
-    lift(ck.updater.params.validate().map_err(in_file))?;
-    let membrane = lift(ck.membrane().map_err(in_file))?;
-    *mesh.write()? = membrane;
-    let resumed_energy = EnergySpec {
-        native: ck.energy.clone(),
-        user: energy.user.clone(),
-    };
-    let mut st = new_state(
-        ctx_rhai,
-        ctx,
-        mesh,
-        &resumed_energy,
-        ck.updater.params.clone(),
-    )?;
-    lift(
-        st.updater
-            .restore(&*mesh.read()?, ck.updater.clone())
-            .map_err(in_file),
-    )?;
-    st.trace = serde_json::from_value(ck.extra.get("trace").cloned().unwrap_or_default())
-        .unwrap_or_default();
-    st.last_counts =
-        serde_json::from_value(ck.extra.get("last_counts").cloned().unwrap_or_default())
-            .unwrap_or_default();
-    if !ctx.opts.quiet && !ctx.run.borrow().replaying() {
-        eprintln!(
-            "resumed from {} at sweep {}",
-            path.display(),
-            st.updater.sweeps()
-        );
-    }
-    register_state(ctx, st)
-}
-
-/// Write a checkpoint of an updater (`checkpoint(mc, path)` in a script).
-pub fn write_checkpoint(st: &McState, path: &Path) -> Result<(), String> {
-    capture_state(st)?.save(path)
-}
-
-/// Write a checkpoint of the whole run, taken at updater `mc` (periodic
-/// checkpoints, and the CLI's on a stop).
-pub fn write_run_checkpoint(ctx: &Ctx, mc: &McHandle, path: &Path) -> Result<(), String> {
-    ctx.run.borrow().checkpoint(mc, capture_state)?.save(path)
-}
-
-/// The complete state of one updater and its membrane.
-pub fn capture_state(st: &McState) -> Result<Checkpoint, String> {
-    let mut m = st
-        .mesh
-        .try_borrow_mut()
-        .map_err(|_| "cannot write a checkpoint while the mesh is being updated".to_string())?;
-    // The egg holds node geometry; the refresh leaves area and volume as they are.
-    m.refresh();
-    let extra = serde_json::json!({
-        "trace": st.trace,
-        "last_counts": st.last_counts,
-        "user_energy": st.user.as_ref().map(|u| u.fnptr.fn_name().to_string()),
-    });
-    Ok(Checkpoint::capture(
-        &m,
-        &st.updater.energy,
-        st.updater.state(),
-        extra,
-    ))
-}
 
 /// Run `f` on the updater and its membrane with the user energy lent out:
 /// the interpreter adapter when the user term was not lowered.
@@ -564,8 +153,10 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             if let Some(e) = c.resume_error.borrow().clone() {
                 return err(e);
             }
+            let parallel = parse_parallel(&params)?;
             let params = parse_params(&c, params)?;
-            let st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            let mut st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            set_parallel(&mut st, &energy, parallel)?;
             register_state(&c, st)
         },
     );
@@ -680,7 +271,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     engine.register_get("box", |mc: &mut McHandle| -> SResult<rhai::Array> {
         let b = mc.read()?.mesh.borrow().mesh().boundary();
         match b {
-            crate::mesh::Boundary::Periodic { lx, ly } => Ok(to_array(&[lx, ly])),
+            flippy_core::mesh::Boundary::Periodic { lx, ly } => Ok(to_array(&[lx, ly])),
             _ => err("mc.box: only a periodic patch has a box"),
         }
     });
@@ -748,6 +339,20 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
     });
     engine.register_get("flip_mode", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.updater.params().flip_mode.name().to_string())
+    });
+    engine.register_get("domains", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.domains() as INT)
+    });
+    engine.register_get("threads", |mc: &mut McHandle| -> SResult<_> {
+        Ok(mc.read()?.updater.threads() as INT)
+    });
+    engine.register_set("threads", |mc: &mut McHandle, v: INT| -> SResult<()> {
+        if v < 1 {
+            return err(format!(
+                "mc.threads = {v}: the number of worker threads must be ≥ 1"
+            ));
+        }
+        lift(mc.write()?.updater.set_threads(v as usize))
     });
     engine.register_get("lowered", |mc: &mut McHandle| -> SResult<_> {
         Ok(mc.read()?.lowered)
