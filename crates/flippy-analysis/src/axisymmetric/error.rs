@@ -129,4 +129,8 @@ pub enum AxisymmetricError {
         /// The reduced volume.
         v: f64,
     },
+    /// An area-difference (ADE or bilayer-couple) reference could not be computed; the
+    /// message names the branch, the term and the problem.
+    #[error("{0}")]
+    Ade(String),
 }
