@@ -29,7 +29,56 @@ const MC_KEYS: &[&str] = &[
     "strict_self_avoidance",
     "frame_tension",
     "box_step",
+    "domains",
+    "threads",
 ];
+
+/// The updater options `domains` (the parallel move sweep's domains, 0 or
+/// 1: serial; part of what the chain depends on) and `threads` (worker
+/// threads, default 1; results do not depend on it).
+pub(super) fn parse_parallel(map: &Map) -> SResult<(usize, usize)> {
+    let p = Params::new("metropolis", map.clone(), MC_KEYS)?;
+    let domains = p.opt_uint("domains")?.unwrap_or(0) as usize;
+    let threads = p.opt_uint("threads")?.unwrap_or(1) as usize;
+    if threads == 0 {
+        return err("metropolis: `threads` must be ≥ 1, got 0".to_string());
+    }
+    if threads > 1 && domains <= 1 {
+        return err(format!(
+            "metropolis: `threads: {threads}` needs the parallel move sweep: set `domains` (≥ 2) too"
+        ));
+    }
+    Ok((domains, threads))
+}
+
+/// Turn on the parallel move sweep of a new updater (`domains` ≥ 2).
+pub(super) fn set_parallel(
+    st: &mut McState,
+    energy: &EnergySpec,
+    (domains, threads): (usize, usize),
+) -> SResult<()> {
+    if domains <= 1 {
+        return Ok(());
+    }
+    if let Some(u) = &energy.user {
+        return err(format!(
+            "metropolis: `domains: {domains}`: the parallel move sweep cannot run the script energy `{}` (a Rhai function runs on one thread); drop `domains`, or use native energy terms",
+            u.fnptr.fn_name()
+        ));
+    }
+    let m = st.mesh.borrow();
+    lift(
+        st.updater
+            .set_domains(&m, domains)
+            .map_err(|e| format!("metropolis: {e}")),
+    )?;
+    lift(
+        st.updater
+            .set_threads(threads)
+            .map_err(|e| format!("metropolis: {e}")),
+    )?;
+    Ok(())
+}
 
 pub(super) fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
     let p = Params::new("metropolis", map, MC_KEYS)?;

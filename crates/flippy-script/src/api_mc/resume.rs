@@ -59,6 +59,10 @@ pub(super) fn install(ctx: &Ctx, mc: &McHandle, ck: &Checkpoint) -> SResult<()> 
         lift(Updater::new(&m, ck.energy.clone(), state.params.clone()).map_err(in_file))?;
     updater.user = user;
     lift(updater.restore(&m, state).map_err(in_file))?;
+    // Worker threads are not state: keep the replayed updater's.
+    if updater.domains() > 1 {
+        lift(updater.set_threads(st.updater.threads()))?;
+    }
     st.updater = updater;
     st.trace = serde_json::from_value(ck.extra.get("trace").cloned().unwrap_or_default())
         .unwrap_or_default();
