@@ -250,7 +250,8 @@ pub fn ensemble_on(args: EnsembleArgs, peers: &mut dyn Peers) -> i32 {
             eprintln!("error: {e}");
             2
         }),
-        Ok(None) => 0,
+        // Nothing ran (--list); every rank returns at once.
+        Ok(None) => return 0,
         Err(e) => {
             eprintln!("error: {e}");
             return 2;
