@@ -1,5 +1,5 @@
 //! The processes of one ensemble and the notes they pass: a thread run is one
-//! process ([`Solo`]); under `mpirun` (feature `mpi`, [`super::mpi`]) every
+//! process ([`Solo`]); under `mpirun` (feature `mpi`, `ensemble::mpi`) every
 //! rank is one, and rank 0 plans, shows the progress and writes the manifest
 //! and summary while each rank runs its share of the members.
 //!
