@@ -179,7 +179,7 @@ impl Continuation {
             };
             let m = self.model.as_ref();
             let attempt = minimise(m, &guess, v_next, STEP_ITERATIONS).and_then(|sol| {
-                check_shape(&m.contour(&sol.x), branch, v_next)?;
+                check_shape(&m.contour(&sol.x), branch, branch.symmetric(), v_next)?;
                 let jump = max_psi_difference(m, &sol.x, &guess);
                 if jump > MAX_JUMP {
                     return Err(AxisymmetricError::Jumped(jump));
@@ -233,10 +233,12 @@ pub(super) fn asymmetry(m: &dyn Model, x: &[f64]) -> f64 {
 }
 
 /// Rejects contours that leave the half plane or cross themselves (the branch has ended
-/// physically, e.g. the discocyte's poles touching).
+/// physically, e.g. the discocyte's poles touching); an up–down `symmetric` contour must
+/// also keep its poles apart (an ADE pear is checked as its base branch, asymmetric).
 pub(super) fn check_shape(
     points: &[[f64; 2]],
     branch: Branch,
+    symmetric: bool,
     v: f64,
 ) -> Result<(), AxisymmetricError> {
     let n = points.len();
@@ -258,7 +260,7 @@ pub(super) fn check_shape(
     // A contour through the axis would cross its mirror image.
     let north = points[0][1];
     let south = points[n - 1][1];
-    if branch.symmetric() && south >= north {
+    if symmetric && south >= north {
         return Err(AxisymmetricError::PolesTouch { branch, v });
     }
     Ok(())
@@ -304,7 +306,7 @@ pub(super) fn refine(
                 model = next;
             }
             None => {
-                check_shape(&model.contour(&sol.x), branch, v)?;
+                check_shape(&model.contour(&sol.x), branch, fine.symmetric, v)?;
                 return Ok((model, sol));
             }
         }
@@ -318,7 +320,7 @@ pub(super) fn shape_from(
     sol: &Solution,
     v: f64,
     branch: Branch,
-    e: f64,
+    (e, delta_a): (f64, f64),
 ) -> AxisymmetricShape {
     let ev = m
         .eval(&sol.x, false)
@@ -334,6 +336,7 @@ pub(super) fn shape_from(
         v,
         branch,
         reduced_energy: e,
+        delta_a,
         contour,
         area: ev.area * scale * scale,
         volume: ev.volume * scale.powi(3),
