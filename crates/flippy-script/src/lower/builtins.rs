@@ -349,7 +349,7 @@ pub(super) fn mesh_quantity(m: &Membrane, q: MeshQuantity) -> f64 {
 /// the instantaneous area; an error on a framed patch, whose rim edges have one triangle.
 #[inline(never)]
 pub(super) fn mean_curvature(m: &Membrane, reduced: bool) -> Result<f64, &'static str> {
-    use crate::geometry::mean_curvature::{integrated_mean_curvature, supports};
+    use flippy_core::geometry::mean_curvature::{integrated_mean_curvature, supports};
     if !supports(m.mesh()) {
         return Err(
             "integrated_mean_curvature: a framed patch's rim edges have one \
@@ -358,7 +358,7 @@ pub(super) fn mean_curvature(m: &Membrane, reduced: bool) -> Result<f64, &'stati
     }
     let q = integrated_mean_curvature(m.mesh());
     Ok(if reduced {
-        crate::energy::reduced_area_difference(q, m.area())
+        flippy_core::energy::reduced_area_difference(q, m.area())
     } else {
         q
     })
