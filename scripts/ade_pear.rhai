@@ -6,6 +6,14 @@
 //   E = κ Σ ½A|K|² + K_A (A − A₀)²/A₀ + K_V (V − V_t)²/V_t + 2πᾱκ (M − M₀)²/A₀
 //   M = ∮ H dA (edge form),  Δa = M / (4π R₀),  R₀ = √(A₀/4π),  M₀ = Δa₀ · 4π R₀
 //
+// The axisymmetric reference (docs/ade.md) at v = 0.9, ᾱ = 4: the prolate stays a local
+// minimum up to Δa₀ ≈ 1.5 (its Δa hardly moves), a stable pear exists from Δa₀ ≈ 1.3
+// (Δa = 1.17) and its neck nearly closes by Δa₀ = 1.4–1.49. The transition is first order,
+// so the Monte Carlo needs to cross a barrier: on 642 nodes at kT = 1 (6000 sweeps per
+// stage) the stages reached Δa = 1.04, 1.06, 1.16, 1.18, egg-shaped with single-node
+// spikes, not a bud (docs/ade.md). Treat this script as a starting point, not a verified
+// budding sequence.
+//
 // Units: lengths in l_min, energies in kT. For a quick check:
 //   flippy run scripts/ade_pear.rhai --set SWEEPS_PER_STAGE=200
 const N_TRIANG = 7;              // 642 nodes
@@ -14,7 +22,7 @@ const KAPPA = 10.0;
 const ALPHA = 4.0;               // ᾱ: stiff enough that Δa follows Δa₀ closely
 const K_A = 1000.0;
 const K_V = 1000.0;
-const DA0 = [1.05, 1.12, 1.2, 1.28];      // Δa₀: prolate, pear, pear with neck, bud
+const DA0 = [1.05, 1.3, 1.4, 1.5];        // Δa₀ stages; see the note above
 const STAGES = 4;                          // how many of them to run
 const SWEEPS_PER_STAGE = 6000;
 const KT = 1.0;
