@@ -23,6 +23,7 @@
 mod axes;
 mod canvas;
 mod colour;
+mod error;
 mod layout;
 pub mod loglog;
 mod mesh_view;
@@ -33,6 +34,7 @@ mod svg;
 mod text;
 mod trace;
 
+pub use error::RenderError;
 pub use loglog::{LogLogPlot, Marker, XySeries};
 pub use mesh_view::{render_mesh_png, RenderOptions};
 pub use scene::{parse_view, Shading, View};

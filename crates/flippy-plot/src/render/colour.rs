@@ -90,19 +90,17 @@ pub(crate) struct ColorScale {
 }
 
 impl ColorScale {
-    pub(crate) fn new(values: &[f64], range: Option<(f64, f64)>) -> Result<Self, String> {
+    pub(crate) fn new(values: &[f64], range: Option<(f64, f64)>) -> Result<Self, RenderError> {
         let (lo, hi) = match range {
             Some((lo, hi)) => {
                 if !(lo.is_finite() && hi.is_finite() && lo < hi) {
-                    return Err(format!(
-                        "color_range ({lo}, {hi}) must be finite with lo < hi"
-                    ));
+                    return Err(RenderError::ColorRange(lo, hi));
                 }
                 (lo, hi)
             }
             None => {
                 let (lo, hi) = finite_min_max(values.iter().copied())
-                    .ok_or("color_by has no finite values to colour by")?;
+                    .ok_or(RenderError::NoFiniteColorValues)?;
                 if lo < 0.0 && hi > 0.0 {
                     // Symmetric so that equal |values| get equally strong colours.
                     let m = lo.abs().max(hi);

@@ -111,17 +111,15 @@ fn log_ticks(lo: f64, hi: f64) -> Ticks {
 
 impl LogLogPlot<'_> {
     /// The plot as an SVG document (900 × 600 px).
-    pub fn svg(&self) -> Result<String, String> {
+    pub fn svg(&self) -> Result<String, RenderError> {
         Ok(self.canvas(900.0, 600.0, 1.3)?.to_svg())
     }
 
     /// The plot as PNG bytes of the given size (at least 300×200).
-    pub fn png(&self, width: u32, height: u32) -> Result<Vec<u8>, String> {
+    pub fn png(&self, width: u32, height: u32) -> Result<Vec<u8>, RenderError> {
         super::check_size(width, height, 200)?;
         if width < 300 {
-            return Err(format!(
-                "plot width {width} is below the minimum of 300 pixels"
-            ));
+            return Err(RenderError::PlotWidth { width, min: 300 });
         }
         let ts = png_text_scale(width, height);
         self.canvas(width as f64, height as f64, ts)?
@@ -129,9 +127,9 @@ impl LogLogPlot<'_> {
             .encode_png()
     }
 
-    fn canvas(&self, w: f64, h: f64, ts: f64) -> Result<Canvas, String> {
+    fn canvas(&self, w: f64, h: f64, ts: f64) -> Result<Canvas, RenderError> {
         if self.series.is_empty() {
-            return Err("no series to plot".into());
+            return Err(RenderError::NoSeries);
         }
         let ok = |p: &&(f64, f64)| p.0 > 0.0 && p.1 > 0.0 && p.0.is_finite() && p.1.is_finite();
         let logs: Vec<Vec<(f64, f64)>> = self
@@ -153,9 +151,7 @@ impl LogLogPlot<'_> {
             .sum();
         let all = || logs.iter().flatten();
         if all().next().is_none() {
-            return Err(
-                "no point with positive finite x and y; nothing to plot on log axes".into(),
-            );
+            return Err(RenderError::NoPositivePoints);
         }
         let range = |f: fn(&(f64, f64)) -> f64| {
             let (lo, hi) = all()
@@ -206,7 +202,7 @@ impl LogLogPlot<'_> {
         let (top, left) = (lay.top, lay.left);
         let (pw, ph) = (lay.plot_w(), lay.plot_h(h));
         if pw < 60.0 || ph < 40.0 {
-            return Err("picture is too small for the plot and its legend; make it larger".into());
+            return Err(RenderError::TooSmallForLegend);
         }
         let ax = Axes {
             x0: left,
@@ -324,7 +320,10 @@ mod tests {
             color: 0,
             marker: Marker::Square,
         }];
-        let e = LogLogPlot { series: &none, ..p }.svg().unwrap_err();
+        let e = LogLogPlot { series: &none, ..p }
+            .svg()
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("nothing to plot"), "{e}");
     }
 }

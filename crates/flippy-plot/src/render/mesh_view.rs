@@ -71,26 +71,38 @@ pub(crate) fn background(t: f32) -> Rgb {
 }
 
 /// Checks that the mesh can be drawn, naming the first bad node or triangle.
-pub(crate) fn validate_mesh(positions: &[[f64; 3]], triangles: &[[u32; 3]]) -> Result<(), String> {
+pub(crate) fn validate_mesh(
+    positions: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+) -> Result<(), RenderError> {
     if triangles.is_empty() {
-        return Err("mesh has no triangles to draw".into());
+        return Err(RenderError::NoTriangles);
     }
     if let Some((i, p)) = positions
         .iter()
         .enumerate()
         .find(|(_, p)| !p.iter().all(|v| v.is_finite()))
     {
-        return Err(format!("node {i} has a non-finite position {p:?}"));
+        return Err(RenderError::NonFiniteNode {
+            node: i,
+            position: *p,
+        });
     }
     let n = positions.len();
     for (t, tri) in triangles.iter().enumerate() {
         if let Some(&v) = tri.iter().find(|&&v| v as usize >= n) {
-            return Err(format!(
-                "triangle {t} {tri:?} refers to node {v}, but there are only {n} nodes"
-            ));
+            return Err(RenderError::NodeOutOfRange {
+                triangle: t,
+                nodes: *tri,
+                node: v,
+                n_nodes: n,
+            });
         }
         if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
-            return Err(format!("triangle {t} {tri:?} uses the same node twice"));
+            return Err(RenderError::RepeatedNode {
+                triangle: t,
+                nodes: *tri,
+            });
         }
     }
     Ok(())
@@ -106,7 +118,7 @@ pub fn render_mesh_png(
     positions: &[[f64; 3]],
     triangles: &[[u32; 3]],
     opts: &RenderOptions,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, RenderError> {
     render_mesh_raster(positions, triangles, opts)?.encode_png()
 }
 
@@ -114,16 +126,15 @@ pub(crate) fn render_mesh_raster(
     positions: &[[f64; 3]],
     triangles: &[[u32; 3]],
     opts: &RenderOptions,
-) -> Result<Raster, String> {
+) -> Result<Raster, RenderError> {
     check_size(opts.width, opts.height, 16)?;
     validate_mesh(positions, triangles)?;
     let scale = match &opts.color_by {
         Some(v) if v.len() != positions.len() => {
-            return Err(format!(
-                "color_by has {} values but the mesh has {} nodes",
-                v.len(),
-                positions.len()
-            ))
+            return Err(RenderError::ColorByLength {
+                values: v.len(),
+                nodes: positions.len(),
+            })
         }
         Some(v) => Some(ColorScale::new(v, opts.color_range)?),
         None => None,
@@ -162,15 +173,15 @@ pub(crate) fn render_mesh_raster(
     }
     let (bw, bh) = (hi[0] - lo[0], hi[1] - lo[1]);
     if !(bw.is_finite() && bh.is_finite() && hi[2] - lo[2] < f64::INFINITY) {
-        return Err("mesh extent is too large to draw".into());
+        return Err(RenderError::MeshTooLarge);
     }
     if bw.max(bh) <= 0.0 {
-        return Err("all nodes used by the triangles sit at one point; nothing to draw".into());
+        return Err(RenderError::MeshIsAPoint);
     }
     let fit = 1.0 - 2.0 * MARGIN;
     let s = SS as f64 * (fit * region_w / bw).min(fit * region_h / bh);
     if !s.is_finite() {
-        return Err("mesh extent is too large to draw".into());
+        return Err(RenderError::MeshTooLarge);
     }
     let (cx, cy) = (
         SS as f64 * 0.5 * region_w,

@@ -7,11 +7,9 @@ use super::*;
 /// render already needs about 1 GiB of buffers).
 pub(crate) const MAX_SIDE: u32 = 8192;
 
-pub(crate) fn check_size(width: u32, height: u32, min: u32) -> Result<(), String> {
+pub(crate) fn check_size(width: u32, height: u32, min: u32) -> Result<(), RenderError> {
     if width < min || height < min || width > MAX_SIDE || height > MAX_SIDE {
-        return Err(format!(
-            "image size {width}×{height} is outside {min}..={MAX_SIDE} pixels per side"
-        ));
+        return Err(RenderError::ImageSize { width, height, min });
     }
     Ok(())
 }
@@ -150,7 +148,7 @@ impl Raster {
         }
     }
 
-    pub(crate) fn encode_png(&self) -> Result<Vec<u8>, String> {
+    pub(crate) fn encode_png(&self) -> Result<Vec<u8>, RenderError> {
         let mut data = Vec::with_capacity(self.w * self.h * 3);
         for p in &self.px {
             for v in p {
@@ -164,10 +162,10 @@ impl Raster {
             enc.set_depth(png::BitDepth::Eight);
             let mut writer = enc
                 .write_header()
-                .map_err(|e| format!("PNG encoding failed: {e}"))?;
+                .map_err(|e| RenderError::PngEncoding(e.to_string()))?;
             writer
                 .write_image_data(&data)
-                .map_err(|e| format!("PNG encoding failed: {e}"))?;
+                .map_err(|e| RenderError::PngEncoding(e.to_string()))?;
         }
         Ok(out)
     }

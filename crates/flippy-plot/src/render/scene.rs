@@ -1,6 +1,7 @@
 //! The 3-D scene: vector arithmetic on `[f64; 3]`, the named views and their
 //! parser, the orthographic camera frame, and the lighting model's constants.
 
+use super::RenderError;
 use std::str::FromStr;
 
 // Small vector helpers (plain arrays keep this module free of dependencies).
@@ -71,7 +72,7 @@ pub enum View {
 
 impl View {
     /// Unit vector from the object towards the camera.
-    pub fn direction(&self) -> Result<[f64; 3], String> {
+    pub fn direction(&self) -> Result<[f64; 3], RenderError> {
         let v = match *self {
             View::PlusX => [1.0, 0.0, 0.0],
             View::MinusX => [-1.0, 0.0, 0.0],
@@ -82,7 +83,7 @@ impl View {
             View::Oblique => OBLIQUE,
             View::Direction(d) => d,
         };
-        normalize(v).ok_or_else(|| format!("view direction {v:?} has no usable length"))
+        normalize(v).ok_or(RenderError::ViewDirection(v))
     }
 }
 
@@ -92,7 +93,7 @@ pub(crate) const VIEW_FORMS: &str = "x, -x, y, -y, z, -z (a leading + is allowed
 /// Parses a view name: `x`, `-x`, `+y`, `z`, `oblique`, or a direction
 /// `dx,dy,dz` (optionally in parentheses or brackets). Case and spaces are
 /// ignored; the error message lists the valid forms.
-pub fn parse_view(s: &str) -> Result<View, String> {
+pub fn parse_view(s: &str) -> Result<View, RenderError> {
     let t: String = s
         .chars()
         .filter(|c| !c.is_whitespace())
@@ -111,7 +112,7 @@ pub fn parse_view(s: &str) -> Result<View, String> {
     if let Some(v) = named {
         return Ok(v);
     }
-    let bad = || format!("unknown view '{s}': expected {VIEW_FORMS}");
+    let bad = || RenderError::UnknownView(s.to_string());
     let inner = t
         .trim_start_matches(['(', '['])
         .trim_end_matches([')', ']']);
@@ -128,15 +129,13 @@ pub fn parse_view(s: &str) -> Result<View, String> {
             .ok_or_else(bad)?;
     }
     if normalize(d).is_none() {
-        return Err(format!(
-            "view direction '{s}' is the zero vector: expected {VIEW_FORMS}"
-        ));
+        return Err(RenderError::ZeroViewDirection(s.to_string()));
     }
     Ok(View::Direction(d))
 }
 
 impl FromStr for View {
-    type Err = String;
+    type Err = RenderError;
     /// Same as [`parse_view`], so `View` works directly as a CLI argument.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         parse_view(s)
@@ -152,7 +151,7 @@ pub(crate) struct Camera {
 }
 
 impl Camera {
-    pub(crate) fn new(view: &View) -> Result<Self, String> {
+    pub(crate) fn new(view: &View) -> Result<Self, RenderError> {
         let d = view.direction()?;
         // Keep z up unless we look along z, where z cannot be "up".
         let world_up = if d[2].abs() > 0.99 {
@@ -160,7 +159,7 @@ impl Camera {
         } else {
             [0.0, 0.0, 1.0]
         };
-        let right = normalize(cross(world_up, d)).ok_or("degenerate camera frame")?;
+        let right = normalize(cross(world_up, d)).ok_or(RenderError::DegenerateCamera)?;
         let up = cross(d, right);
         Ok(Camera {
             to_cam: d,

@@ -23,12 +23,11 @@ pub fn cross_section(
     triangles: &[[u32; 3]],
     plane_normal: [f64; 3],
     plane_offset: f64,
-) -> Result<Vec<SectionLoop>, String> {
+) -> Result<Vec<SectionLoop>, RenderError> {
     validate_mesh(positions, triangles)?;
-    let n = normalize(plane_normal)
-        .ok_or_else(|| format!("plane normal {plane_normal:?} has no usable length"))?;
+    let n = normalize(plane_normal).ok_or(RenderError::PlaneNormal(plane_normal))?;
     if !plane_offset.is_finite() {
-        return Err(format!("plane offset {plane_offset} is not finite"));
+        return Err(RenderError::PlaneOffset(plane_offset));
     }
     let side: Vec<f64> = positions
         .iter()
@@ -309,7 +308,7 @@ pub fn cross_section_svg(
     plane_normal: [f64; 3],
     plane_offset: f64,
     title: &str,
-) -> Result<String, String> {
+) -> Result<String, RenderError> {
     let loops = cross_section(positions, triangles, plane_normal, plane_offset)?;
     let n = normalize(plane_normal).unwrap_or([0.0, 0.0, 1.0]);
     Ok(section_canvas(
@@ -332,7 +331,7 @@ pub fn cross_section_png(
     title: &str,
     width: u32,
     height: u32,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, RenderError> {
     check_size(width, height, 120)?;
     let loops = cross_section(positions, triangles, plane_normal, plane_offset)?;
     let n = normalize(plane_normal).unwrap_or([0.0, 0.0, 1.0]);

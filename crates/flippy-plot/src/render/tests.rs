@@ -184,7 +184,7 @@ fn colour_map_and_range() {
         color_by: Some(vec![0.0; 3]),
         ..opts.clone()
     };
-    let e = render_mesh_png(&p, &t, &bad).unwrap_err();
+    let e = render_mesh_png(&p, &t, &bad).unwrap_err().to_string();
     assert!(e.contains("3 values"), "{e}");
     let bad = RenderOptions {
         color_range: Some((1.0, 1.0)),
@@ -201,17 +201,25 @@ fn invalid_meshes_are_errors_not_panics() {
         height: 32,
         ..Default::default()
     };
-    let e = render_mesh_png(&p, &[], &o).unwrap_err();
+    let e = render_mesh_png(&p, &[], &o).unwrap_err().to_string();
     assert!(e.contains("no triangles"), "{e}");
-    let e = render_mesh_png(&p, &[[0, 1, 7]], &o).unwrap_err();
+    let e = render_mesh_png(&p, &[[0, 1, 7]], &o)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("triangle 0") && e.contains("node 7"), "{e}");
-    let e = render_mesh_png(&p, &[[0, 1, 1]], &o).unwrap_err();
+    let e = render_mesh_png(&p, &[[0, 1, 1]], &o)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("triangle 0"), "{e}");
     let mut q = p.clone();
     q[2][1] = f64::NAN;
-    let e = render_mesh_png(&q, &[[0, 1, 2]], &o).unwrap_err();
+    let e = render_mesh_png(&q, &[[0, 1, 2]], &o)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("node 2"), "{e}");
-    let e = render_mesh_png(&[[1.0; 3]; 3], &[[0, 1, 2]], &o).unwrap_err();
+    let e = render_mesh_png(&[[1.0; 3]; 3], &[[0, 1, 2]], &o)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("one point"), "{e}");
     let tiny = RenderOptions {
         width: 0,
@@ -388,7 +396,7 @@ fn parse_view_table() {
         assert_eq!(parse_view(s), Ok(v), "{s}");
     }
     for s in ["w", "", "0,0,0", "1,2", "1,nan,0", "1,2,3,4"] {
-        let e = parse_view(s).unwrap_err();
+        let e = parse_view(s).unwrap_err().to_string();
         assert!(e.contains("oblique") && e.contains("-x"), "{s}: {e}");
     }
     assert_eq!("z".parse::<View>(), Ok(View::PlusZ));

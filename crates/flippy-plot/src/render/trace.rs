@@ -51,17 +51,15 @@ impl<'a> TracePlot<'a> {
     }
 
     /// The plot as an SVG document (900 px wide, height grows with panels).
-    pub fn svg(&self) -> Result<String, String> {
+    pub fn svg(&self) -> Result<String, RenderError> {
         Ok(self.canvas(SVG_PLOT_WIDTH, None, SVG_TEXT_SCALE)?.to_svg())
     }
 
     /// The plot as PNG bytes of the given size (at least 120×90).
-    pub fn png(&self, width: u32, height: u32) -> Result<Vec<u8>, String> {
+    pub fn png(&self, width: u32, height: u32) -> Result<Vec<u8>, RenderError> {
         check_size(width, height, 90)?;
         if width < 120 {
-            return Err(format!(
-                "plot width {width} is below the minimum of 120 pixels"
-            ));
+            return Err(RenderError::PlotWidth { width, min: 120 });
         }
         let ts = png_text_scale(width, height);
         self.canvas(width as f64, Some(height as f64), ts)?
@@ -69,20 +67,20 @@ impl<'a> TracePlot<'a> {
             .encode_png()
     }
 
-    pub(crate) fn canvas(&self, w: f64, h: Option<f64>, ts: f64) -> Result<Canvas, String> {
+    pub(crate) fn canvas(&self, w: f64, h: Option<f64>, ts: f64) -> Result<Canvas, RenderError> {
         if self.series.is_empty() {
-            return Err("no series to plot".into());
+            return Err(RenderError::NoSeries);
         }
         if self.x.is_empty() {
-            return Err("no x values to plot".into());
+            return Err(RenderError::NoXValues);
         }
         for (name, ys) in self.series {
             if ys.len() != self.x.len() {
-                return Err(format!(
-                    "series '{name}' has {} values but x has {}",
-                    ys.len(),
-                    self.x.len()
-                ));
+                return Err(RenderError::SeriesLength {
+                    name: name.to_string(),
+                    values: ys.len(),
+                    x: self.x.len(),
+                });
             }
         }
         let pts: Vec<Vec<(f64, f64)>> = self
@@ -99,7 +97,7 @@ impl<'a> TracePlot<'a> {
             .collect();
         let skipped: usize = pts.iter().map(|p| self.x.len() - p.len()).sum();
         if pts.iter().all(|p| p.is_empty()) {
-            return Err("every point is NaN or infinite; nothing to plot".into());
+            return Err(RenderError::NoFinitePoints);
         }
         let mut title = self.title.trim().to_string();
         if skipped > 0 {
@@ -161,9 +159,7 @@ impl<'a> TracePlot<'a> {
             None => SVG_PANEL_HEIGHT,
         };
         if plot_h < 3.0 * lh {
-            return Err(format!(
-                "picture is too small for {n_panels} panel(s); make it taller"
-            ));
+            return Err(RenderError::TooShortForPanels(n_panels));
         }
         let total_h = h.unwrap_or(
             top + bottom + head_total + n_panels as f64 * plot_h + gap * (n_panels - 1) as f64,
@@ -195,7 +191,7 @@ impl<'a> TracePlot<'a> {
             .collect();
         let too_big = |r: (f64, f64)| !(r.1 - r.0).is_finite();
         if y_ranges.iter().any(|&r| too_big(r)) {
-            return Err("values span too large a range to plot".into());
+            return Err(RenderError::ValueRange);
         }
         let y_ticks: Vec<Ticks> = y_ranges
             .iter()
@@ -209,12 +205,12 @@ impl<'a> TracePlot<'a> {
             expand_range(a, b)
         };
         if too_big((xlo, xhi)) {
-            return Err("x values span too large a range to plot".into());
+            return Err(RenderError::XRange);
         }
         let lay = lay.y_tick_band(y_chars).right_band(0.0, 4.0);
         let (left, plot_w) = (lay.left, lay.plot_w());
         if plot_w < 60.0 {
-            return Err("picture is too narrow for a plot; make it wider".into());
+            return Err(RenderError::TooNarrow);
         }
         // Fewer ticks until the labels (plus some air) fit side by side.
         let mut target = ((plot_w / (10.0 * ch)) as usize).max(2);
@@ -410,7 +406,7 @@ pub fn trace_plot_svg(
     series: &[(&str, &[f64])],
     x_label: &str,
     title: &str,
-) -> Result<String, String> {
+) -> Result<String, RenderError> {
     TracePlot {
         x,
         series,
@@ -429,7 +425,7 @@ pub fn trace_plot_png(
     title: &str,
     width: u32,
     height: u32,
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, RenderError> {
     TracePlot {
         x,
         series,
