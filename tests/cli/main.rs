@@ -11,6 +11,7 @@ mod common;
 mod bad_input;
 mod cli;
 mod ensemble;
+mod ensemble_errors;
 mod ensemble_mpi;
 mod particles;
 mod readers;

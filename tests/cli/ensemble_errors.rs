@@ -18,7 +18,7 @@
 //! The samples are correlated enough that the plain standard error of a member's
 //! series (no blocking) fails the same test, so it tells right errors from wrong.
 
-mod common;
+use crate::common;
 
 use common::{flippy, scratch_dir};
 use std::path::Path;
