@@ -5,6 +5,7 @@
 //! E = κ Σ ½A_i|K_i − c0_i n̂_i|² + K_A (A − A_t)²/A_t + K_V (V − V_t)²/V_t + σ A − ΔP V + Σ_i U(x_i)
 //!     + Σ_springs k/2 (l − l0)² − Σ_particles w Σ_{i in shell} A_i
 //!     + 2πᾱκ (M − M₀)²/A₀ (ADE) + Σ_i κ_G,i K_G,i (Gaussian)
+//!     + Σ_i (κ_{s_i} − κ) b_i + Σ_i κ_G,{s_i} K_G,i + J·#(unlike bonds) (species)
 
 mod ade;
 pub mod adhesion;
@@ -13,6 +14,7 @@ mod elastic;
 mod external;
 mod gaussian;
 mod line;
+mod species;
 
 pub use ade::{reduced_area_difference, Ade, AdeTarget};
 pub use adhesion::{Contact, Particle, ParticleAxes};
@@ -24,6 +26,7 @@ pub use elastic::{Elastic, Spring};
 pub use external::External;
 pub use gaussian::Gaussian;
 pub use line::LineTension;
+pub use species::{deficit, Species};
 
 use crate::geometry::{FlipPreview, Membrane, MovePreview, Totals};
 use crate::mesh::{FlipTopology, Mesh, Vec3};
@@ -104,6 +107,10 @@ pub struct Energy {
     /// Gaussian rigidity per node set.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gaussian: Option<Gaussian>,
+    /// Per-species κ, c0, κ_G and the unlike-bond coupling J (the species
+    /// themselves are the membrane's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub species: Option<Species>,
 }
 
 impl Energy {
@@ -148,6 +155,11 @@ impl Energy {
             &mut self.gaussian,
             other.gaussian,
             "Gaussian rigidity (give both phases' κ_G in one call)",
+        )?;
+        merge(
+            &mut self.species,
+            other.species,
+            "species (give every species' parameters in one call)",
         )?;
         self.external.extend(other.external);
         self.particles.extend(other.particles);
@@ -273,6 +285,92 @@ impl Energy {
             || !self.particles.is_empty()
             || self.line.is_some()
             || self.gaussian.is_some()
+            || self
+                .species
+                .as_ref()
+                .is_some_and(Species::has_position_terms)
+    }
+
+    /// The species term and the helfrich κ when some species' κ differs
+    /// from it (the per-species part of the bending energy).
+    #[inline]
+    pub fn species_weights(&self) -> Option<(&Species, f64)> {
+        let s = self.species.as_ref()?;
+        let k = self.kappa?;
+        if s.weighted(k) {
+            Some((s, k))
+        } else {
+            None
+        }
+    }
+
+    /// Per-species κ part of a previewed move (0 without it; Meyer scheme,
+    /// other schemes weigh their node values in [`Energy::local_bending`]).
+    #[inline]
+    pub fn species_move_delta(&self, m: &Membrane, pv: &MovePreview) -> f64 {
+        match self.species_weights() {
+            Some((s, k)) if self.scheme == BendingScheme::Meyer => s.preview_move_delta(m, k, pv),
+            _ => 0.0,
+        }
+    }
+
+    /// Per-species κ part of a previewed flip (0 without it; Meyer scheme).
+    #[inline]
+    pub fn species_flip_delta(&self, m: &Membrane, pv: &FlipPreview) -> f64 {
+        match self.species_weights() {
+            Some((s, k)) if self.scheme == BendingScheme::Meyer => s.preview_flip_delta(m, k, pv),
+            _ => 0.0,
+        }
+    }
+
+    /// Per-species κ part of the listed nodes' Meyer bending in the current
+    /// state (0 without it or in another scheme); for updates applied for real.
+    pub fn species_bending_of_nodes(&self, m: &Membrane, nodes: &[usize]) -> f64 {
+        match self.species_weights() {
+            Some((s, k)) if self.scheme == BendingScheme::Meyer => s.cached_bending(m, k, nodes),
+            _ => 0.0,
+        }
+    }
+
+    /// Bending energy of `nodes` in the alternative scheme (κ per node with
+    /// species), node `moved` at a trial position if given.
+    pub fn local_bending(
+        &self,
+        m: &Membrane,
+        k: f64,
+        scheme: BendingScheme,
+        nodes: &[usize],
+        moved: Option<(usize, &Vec3)>,
+    ) -> f64 {
+        match self.species_weights() {
+            None => k * local_bending(m, scheme, nodes, moved),
+            Some((s, _)) => nodes
+                .iter()
+                .map(|&n| {
+                    (k + s.weight(m.species(n), k))
+                        * node_bending(m.mesh(), scheme, n, m.c0(n), moved)
+                })
+                .sum(),
+        }
+    }
+
+    /// The species term's energy of membrane `m` from scratch (0 without it).
+    pub fn species_energy(&self, m: &Membrane) -> f64 {
+        let Some(s) = &self.species else { return 0.0 };
+        let mut e = s.bond_energy(m) + s.gaussian_energy(m);
+        if let Some((s, k)) = self.species_weights() {
+            e += (0..m.n_nodes())
+                .map(|i| {
+                    let b = if self.scheme == BendingScheme::Meyer {
+                        m.node_helfrich(i)
+                    } else {
+                        node_bending(m.mesh(), self.scheme, i, m.c0(i), None)
+                    };
+                    s.weight(m.species(i), k) * b
+                })
+                .sum::<f64>();
+        }
+        e
     }
 
     /// The ADE term with its reference area A₀ (its own, else the area
@@ -321,6 +419,27 @@ impl Energy {
         match &self.gaussian {
             Some(g) => line + g.move_delta(mesh, i, p),
             None => line,
+        }
+    }
+
+    /// [`Energy::position_delta`] plus the species' Gaussian part (which
+    /// reads the membrane's species).
+    #[inline]
+    pub fn position_delta_m(&self, m: &Membrane, i: usize, old: &Vec3, p: &Vec3) -> f64 {
+        let d = self.position_delta(m.mesh(), i, old, p);
+        match &self.species {
+            Some(s) if d != f64::INFINITY => d + s.move_delta(m, i, p),
+            _ => d,
+        }
+    }
+
+    /// [`Energy::flip_position_delta`] plus the species' bonds and Gaussian part.
+    #[inline]
+    pub fn flip_position_delta_m(&self, m: &Membrane, t: &FlipTopology) -> f64 {
+        let d = self.flip_position_delta(m.mesh(), t);
+        match &self.species {
+            Some(s) => d + s.flip_delta(m, t),
+            None => d,
         }
     }
 
@@ -409,6 +528,9 @@ impl Energy {
         if let Some(g) = &self.gaussian {
             g.check_mesh(m.mesh())?;
         }
+        if let Some(s) = &self.species {
+            s.check_membrane(m)?;
+        }
         if self.ade.is_some() && m.mesh().boundary() != crate::mesh::Boundary::Closed {
             return Err(
                 "ade: area-difference elasticity needs a closed mesh (a vesicle); \
@@ -463,6 +585,9 @@ impl Energy {
                 + self.adhesion_energy(m)
                 + self.line_energy(m)
                 + self.gaussian_energy(m);
+        }
+        if self.species.is_some() {
+            e += self.species_energy(m);
         }
         if self.ade.is_some() {
             e += self.ade_energy(m);
@@ -558,6 +683,40 @@ impl Energy {
         }
         if let Some(g) = &self.gaussian {
             g.validate()?;
+        }
+        if let Some(s) = &self.species {
+            s.validate()?;
+            if (s.kappa.is_some() || s.c0.is_some()) && self.kappa.is_none() {
+                return Err(
+                    "species: per-species `kappa` or `c0` needs a helfrich term \
+                            (its κ is the reference the species' κ replace)"
+                        .into(),
+                );
+            }
+            if self.scheme == BendingScheme::KantorNelson
+                && (s.weighted(self.kappa.unwrap_or(0.0)) || s.c0.is_some())
+            {
+                return Err("species: per-species `kappa` or `c0` cannot use the \
+                            kantor_nelson scheme: it is an energy of edges (normal pairs), \
+                            not of nodes, has no c0, and its implicit Gaussian modulus \
+                            −4κ/3 would mix with the species' κ_G; use \"meyer\", \
+                            \"barycentric\" or \"julicher\""
+                    .into());
+            }
+            if self.line.is_some() {
+                return Err(
+                    "species: cannot be combined with line_tension: the species' \
+                            `j` (energy per unlike bond) is the line tension of their \
+                            boundaries, τ ≈ 2J/a, and it follows the species as they move, \
+                            while line_tension's domain is a fixed node set"
+                        .into(),
+                );
+            }
+            if self.gaussian.is_some() && s.kappa_g.is_some() {
+                return Err("species: give κ_G either per species (`kappa_g`) or with \
+                            gaussian(…), not both"
+                    .into());
+            }
         }
         for q in &self.particles {
             q.validate()?;

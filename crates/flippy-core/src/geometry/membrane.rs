@@ -175,6 +175,16 @@ impl MovePreview {
                 .map(|u| (u.node as usize, u.geom.area)),
         )
     }
+
+    /// New Helfrich terms ½A|K − c0 n̂|² of the touched nodes, in the order
+    /// of [`MovePreview::touched`] (what per-species κ weighs).
+    pub fn helfrichs(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        std::iter::once((self.node, self.own_geom.helf)).chain(
+            self.ring[..self.n_ring]
+                .iter()
+                .map(|u| (u.node as usize, u.geom.helf)),
+        )
+    }
 }
 
 /// How a flip edits one node's ring.
@@ -215,6 +225,11 @@ impl FlipPreview {
     pub fn areas(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
         self.nodes.iter().map(|f| (f.node, f.geom.area))
     }
+
+    /// New Helfrich terms of the flip's four nodes (i, j, k, l).
+    pub fn helfrichs(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.nodes.iter().map(|f| (f.node, f.geom.helf))
+    }
 }
 
 /// What a tentative change saved, so it can be reverted exactly.
@@ -254,6 +269,8 @@ pub struct Membrane {
     /// Per node, what updates read and write (c0 included, a copy of `c0`).
     cache: Vec<CacheLine>,
     c0: Vec<f64>,
+    /// Per node, its lipid species (empty: no species; see [`super::species`]).
+    pub(super) species: Vec<u8>,
     /// Per node, the corners of its ring slots in ring order.
     corners: CornerSlab,
     pub(super) totals: Totals,
@@ -272,6 +289,7 @@ impl Membrane {
             mesh,
             cache: vec![CacheLine::default(); n],
             c0: vec![0.0; n],
+            species: Vec::new(),
             corners: CornerSlab::default(),
             totals: Totals::default(),
             generation: 0,
@@ -1121,6 +1139,9 @@ impl Membrane {
         let n = self.mesh.n_nodes();
         self.cache.resize(n, CacheLine::default());
         self.c0.resize(n, 0.0);
+        if !self.species.is_empty() {
+            self.species.resize(n, 0);
+        }
         self.recompute_all();
         r
     }

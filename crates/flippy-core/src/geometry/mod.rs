@@ -15,6 +15,7 @@ pub mod mean_curvature;
 mod membrane;
 mod node;
 mod slab;
+pub mod species;
 
 pub use membrane::{FlipPreview, Membrane, MovePreview, MoveUndo, Totals};
 pub use node::{node_geometry, NodeGeom};

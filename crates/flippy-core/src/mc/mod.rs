@@ -17,12 +17,14 @@ mod particles;
 pub mod relax;
 mod stats;
 mod strict;
+mod swap;
 
 pub use params::{BondRule, FlipMode, McParams, MoveShape};
 pub use relax::{relax, RelaxOptions, RelaxReport};
 pub use stats::{KindStats, Stats};
+pub use swap::SpeciesMoves;
 
-use crate::energy::{local_bending, Energy};
+use crate::energy::Energy;
 use crate::geometry::mean_curvature;
 use crate::geometry::{FlipPreview, Membrane, MovePreview, MoveUndo};
 use crate::mesh::{FlipTopology, Mesh, Vec3};
@@ -80,6 +82,8 @@ pub struct Updater {
     minimal_geometry: bool,
     strict: strict::Strict,
     ade: AdeTrack,
+    /// Species moves per sweep ([`swap`]).
+    species_moves: SpeciesMoves,
 }
 
 /// The updater's running integrated mean curvature for the ADE term, in the
@@ -118,6 +122,9 @@ pub struct UpdaterState {
     /// existed, then recomputed from the checkpointed positions.
     #[serde(default)]
     pub layout: Vec<u32>,
+    /// Species moves per sweep (absent: none).
+    #[serde(default, skip_serializing_if = "SpeciesMoves::is_none")]
+    pub species_moves: SpeciesMoves,
 }
 
 /// Outcome of one attempted update.
@@ -172,6 +179,7 @@ impl Updater {
             minimal_geometry: true,
             strict: strict::Strict::default(),
             ade: AdeTrack::default(),
+            species_moves: SpeciesMoves::default(),
         };
         u.sync(m);
         Ok(u)
@@ -264,6 +272,7 @@ impl Updater {
             sweeps: self.sweeps,
             edges_stale: self.edges_stale,
             layout: self.layout.clone(),
+            species_moves: self.species_moves,
         }
     }
 
@@ -275,6 +284,7 @@ impl Updater {
             self.strict.reset(m.mesh());
         }
         barostat::check_scene(m, &s.params)?;
+        self.set_species_moves(s.species_moves)?;
         self.params = s.params;
         self.rng = s.rng;
         self.stats = s.stats;
@@ -470,7 +480,7 @@ impl Updater {
         }
         if self.energy.has_local_terms() {
             // Springs, line tension and particle cores (position-only terms).
-            let d = self.energy.position_delta(m.mesh(), i, &old, &p);
+            let d = self.energy.position_delta_m(m, i, &old, &p);
             if d == f64::INFINITY {
                 return Ok(Outcome::Wall);
             }
@@ -499,14 +509,16 @@ impl Updater {
                 .energy
                 .delta_global(m.totals(), &self.move_preview.delta)
                 + de_ext
-                + self.energy.adhesion_move_delta(m, &self.move_preview);
+                + self.energy.adhesion_move_delta(m, &self.move_preview)
+                + self.energy.species_move_delta(m, &self.move_preview);
             if let Some((k, scheme)) = self.energy.local_scheme() {
                 // An alternative bending scheme: the values of the moved node
                 // and its ring, after minus before.
                 self.set_touched_by_move(m, i);
                 let at = self.move_preview.position();
-                let after = local_bending(m, scheme, &self.touched, Some((i, &at)));
-                de += k * (after - local_bending(m, scheme, &self.touched, None));
+                let e = &self.energy;
+                let after = e.local_bending(m, k, scheme, &self.touched, Some((i, &at)));
+                de += after - e.local_bending(m, k, scheme, &self.touched, None);
             }
             if !self.metropolis(de, 1.0) {
                 return Ok(Outcome::Metropolis);
@@ -518,13 +530,16 @@ impl Updater {
         } else {
             self.set_touched_by_move(m, i);
             let before = self.local_energy(m, i, u)?;
-            let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched);
+            let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched)
+                + self.energy.species_bending_of_nodes(m, &self.touched);
             let mut undo = std::mem::take(&mut self.undo);
             m.apply_move(i, p, &mut undo);
             let after = self.local_energy(m, i, u);
             let de = self.energy.delta_global(undo.old_totals(), &undo.delta)
                 + de_ext
-                + (self.energy.adhesion_of_nodes(m, &self.touched) - adhesion_before);
+                + (self.energy.adhesion_of_nodes(m, &self.touched)
+                    + self.energy.species_bending_of_nodes(m, &self.touched)
+                    - adhesion_before);
             let after = match after {
                 Ok(a) => a,
                 Err(e) => {
@@ -613,7 +628,7 @@ impl Updater {
     fn local_energy(&self, m: &Membrane, i: usize, u: &mut UserRef) -> Result<f64, String> {
         let mut e = 0.0;
         if let Some((k, scheme)) = self.energy.local_scheme() {
-            e += k * local_bending(m, scheme, &self.touched, None);
+            e += self.energy.local_bending(m, k, scheme, &self.touched, None);
         }
         if u.is_some() {
             e += self.user_energy(m, i, u)?;
@@ -816,7 +831,7 @@ impl Updater {
             1.0
         };
         // Position-only terms of the flip (line tension), the same in every path.
-        let mut de_local = self.energy.flip_position_delta(m.mesh(), &t);
+        let mut de_local = self.energy.flip_position_delta_m(m, &t);
         if self.energy.ade.is_some() {
             de_local += self.ade_delta(m, |mesh| mean_curvature::flip_delta_fixed(mesh, &t));
         }
@@ -843,6 +858,7 @@ impl Updater {
                 .energy
                 .delta_global(m.totals(), &self.flip_preview.delta)
                 + self.energy.adhesion_flip_delta(m, &self.flip_preview)
+                + self.energy.species_flip_delta(m, &self.flip_preview)
                 + de_local;
             if !self.metropolis(de, hastings) {
                 return Ok((Outcome::Metropolis, None));
@@ -858,7 +874,8 @@ impl Updater {
         self.touched.clear();
         self.touched.extend([t.i, t.j, t.k, t.l]);
         let before = self.local_energy(m, i, u)?;
-        let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched);
+        let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched)
+            + self.energy.species_bending_of_nodes(m, &self.touched);
         // Decided on the unflipped mesh, reported after the Metropolis test
         // as on the other paths.
         let clear = !self.params.strict_self_avoidance || self.strict_flip_clear(m, t);
@@ -866,7 +883,9 @@ impl Updater {
         let old_totals = *m.totals();
         m.apply_flip(t, &mut undo);
         let mut de = self.energy.delta_global(&old_totals, &undo.delta)
-            + (self.energy.adhesion_of_nodes(m, &self.touched) - adhesion_before)
+            + (self.energy.adhesion_of_nodes(m, &self.touched)
+                + self.energy.species_bending_of_nodes(m, &self.touched)
+                - adhesion_before)
             + de_local;
         match self.local_energy(m, i, u) {
             Ok(a) => de += a - before,
@@ -1100,6 +1119,9 @@ impl Updater {
     pub fn sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
         self.move_sweep_with(m, u)?;
         self.flip_sweep_with(m, u)?;
+        if !self.species_moves.is_none() {
+            self.species_sweep_with(m, u)?;
+        }
         self.particle_sweep(m);
         if self.params.frame_tension.is_some() {
             self.box_move_with(m, u)?;

@@ -45,6 +45,11 @@ impl KindStats {
         *counter += 1;
     }
 
+    /// Whether nothing was attempted.
+    pub fn is_empty(&self) -> bool {
+        self.attempts == 0
+    }
+
     /// Accepted fraction (0 when nothing was attempted).
     pub fn acceptance(&self) -> f64 {
         if self.attempts == 0 {
@@ -68,4 +73,8 @@ pub struct Stats {
     /// Box moves of the frame-tension ensemble.
     #[serde(default)]
     pub boxes: KindStats,
+    /// Species moves (swaps and semi-grand flips; a pair of like nodes
+    /// counts as `topology`).
+    #[serde(default, skip_serializing_if = "KindStats::is_empty")]
+    pub species: KindStats,
 }
