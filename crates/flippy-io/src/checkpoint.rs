@@ -102,6 +102,9 @@ pub struct Checkpoint {
     pub egg: serde_json::Value,
     /// Spontaneous curvature per node.
     pub c0: Vec<f64>,
+    /// Lipid species per node (absent: the membrane has none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub species: Vec<u8>,
     /// The running global sums, bit for bit.
     pub totals: Totals,
     /// Native energy terms.
@@ -128,6 +131,7 @@ impl Checkpoint {
             boundary: m.mesh().boundary(),
             egg,
             c0: m.c0_all().to_vec(),
+            species: m.species_all().to_vec(),
             totals: *m.totals(),
             energy: energy.clone(),
             updater,
@@ -192,6 +196,8 @@ impl Checkpoint {
             ));
         }
         let mut m = Membrane::with_c0(mesh.mesh().clone(), self.c0.clone());
+        m.set_species_all(self.species.clone())
+            .map_err(|e| format!("checkpoint species: {e}"))?;
         m.restore_totals(self.totals);
         Ok(m)
     }

@@ -8,7 +8,9 @@ use super::user::InterpretedEnergy;
 use super::{lower, take_stop, Ctx, Stopped};
 use crate::geometry::Membrane;
 use crate::io::checkpoint::{Checkpoint, UpdaterOrigin};
-use crate::mc::{BondRule, FlipMode, KindStats, McParams, MoveShape, Outcome, Updater, UserRef};
+use crate::mc::{
+    BondRule, FlipMode, KindStats, McParams, MoveShape, Outcome, SpeciesMoves, Updater, UserRef,
+};
 use crate::mesh::{Mesh, Vec3};
 use crate::spatial::{self, CellList};
 use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext, Position, INT};
@@ -32,7 +34,24 @@ const MC_KEYS: &[&str] = &[
     "strict_self_avoidance",
     "frame_tension",
     "box_step",
+    "kawasaki",
+    "swaps",
+    "species_flips",
+    "delta_mu",
 ];
+
+/// The species moves of `metropolis`'s options (attempts per node per sweep).
+fn parse_species_moves(map: &Map) -> SResult<SpeciesMoves> {
+    let p = Params::new("metropolis", map.clone(), MC_KEYS)?;
+    let s = SpeciesMoves {
+        kawasaki: p.non_negative("kawasaki", Some(0.0))?,
+        swaps: p.non_negative("swaps", Some(0.0))?,
+        flips: p.non_negative("species_flips", Some(0.0))?,
+        delta_mu: p.f64_or("delta_mu", 0.0)?,
+    };
+    lift(s.validate().map_err(|e| format!("metropolis: {e}")))?;
+    Ok(s)
+}
 
 fn parse_params(ctx: &Ctx, map: Map) -> SResult<McParams> {
     let p = Params::new("metropolis", map, MC_KEYS)?;
@@ -564,8 +583,18 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             if let Some(e) = c.resume_error.borrow().clone() {
                 return err(e);
             }
+            let moves = parse_species_moves(&params)?;
             let params = parse_params(&c, params)?;
-            let st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            // Per-species c0 becomes the nodes' c0 before the updater reads it.
+            if let Some(s) = &energy.native.species {
+                s.apply_c0(&mut *mesh.write()?);
+            }
+            let mut st = new_state(&rctx, &c, &mesh, &energy, params)?;
+            lift(
+                st.updater
+                    .set_species_moves(moves)
+                    .map_err(|e| format!("metropolis: {e}")),
+            )?;
             register_state(&c, st)
         },
     );
@@ -797,6 +826,9 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             Dynamic::from_map(kind_map(&s.particles)),
         );
         m.insert("boxes".into(), Dynamic::from_map(kind_map(&s.boxes)));
+        if !s.species.is_empty() {
+            m.insert("species".into(), Dynamic::from_map(kind_map(&s.species)));
+        }
         Ok(m)
     });
     engine.register_fn("reset_stats", |mc: &mut McHandle| -> SResult<()> {

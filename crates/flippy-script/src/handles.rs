@@ -77,6 +77,8 @@ pub struct NodeView {
     pub neighbours: Vec<u32>,
     /// Whether it is a fixed frame node.
     pub frame: bool,
+    /// Lipid species (0 when the mesh has none).
+    pub species: i64,
 }
 
 impl NodeView {
@@ -98,6 +100,7 @@ impl NodeView {
             energy: m.node_helfrich(i),
             neighbours: m.mesh().ring(i).to_vec(),
             frame: m.mesh().is_frame(i),
+            species: m.species(i) as i64,
         }
     }
 }

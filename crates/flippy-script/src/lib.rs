@@ -21,6 +21,7 @@ mod api_mc;
 mod api_mesh;
 mod api_misc;
 mod api_report;
+mod api_species;
 mod api_terms;
 mod api_vtu;
 pub mod convert;
@@ -411,6 +412,7 @@ impl ScriptHost {
         api_spectrum::register(&mut engine);
         api_terms::register(&mut engine);
         api_report::register(&mut engine, &ctx);
+        api_species::register(&mut engine, &ctx);
         ScriptHost { engine, ctx }
     }
 

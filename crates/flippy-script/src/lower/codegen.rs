@@ -308,11 +308,12 @@ impl CodeGen {
                 self.place_i(r, dst)
             }
             IntExpr::Local(k) => self.place_i(*k as Reg, dst),
-            IntExpr::MeshNodes | IntExpr::NodeId | IntExpr::NodeValence => {
+            IntExpr::MeshNodes | IntExpr::NodeId | IntExpr::NodeValence | IntExpr::NodeSpecies => {
                 let d = self.dst(dst, 1);
                 self.emit(match e {
                     IntExpr::MeshNodes => Op::INodes(d),
                     IntExpr::NodeId => Op::INodeId(d),
+                    IntExpr::NodeSpecies => Op::ISpecies(d),
                     _ => Op::IValence(d),
                 });
                 d

@@ -35,6 +35,7 @@ pub(super) enum IntExpr {
     MeshNodes,
     NodeId,
     NodeValence,
+    NodeSpecies,
     Bin(IntBinOp, Box<(IntExpr, IntExpr)>, u32),
     Un(IntUnOp, Box<IntExpr>, u32),
     FromF(FloatToInt, Box<FloatExpr>, u32),

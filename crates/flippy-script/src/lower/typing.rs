@@ -143,6 +143,7 @@ impl Compiler {
                 "z" => Value::Float(FloatExpr::Node(NodeQuantity::Pos(2))),
                 "id" => Value::Int(IntExpr::NodeId),
                 "valence" => Value::Int(IntExpr::NodeValence),
+                "species" => Value::Int(IntExpr::NodeSpecies),
                 "frame" => Value::Bool(BoolExpr::NodeFrame),
                 "pos" => Value::NodeArray(NodeArray::Pos),
                 "curvature" => Value::NodeArray(NodeArray::Curvature),

@@ -40,6 +40,7 @@ pub(super) enum Op {
     INodes(Reg),
     INodeId(Reg),
     IValence(Reg),
+    ISpecies(Reg),
     IMov(Reg, Reg),
     IBin(IntBinOp, Reg, Reg, Reg, u32),
     IUn(IntUnOp, Reg, Reg, u32),
@@ -89,6 +90,7 @@ pub(super) fn execute(
             Op::INodes(d) => i[d as usize] = m.n_nodes() as INT,
             Op::INodeId(d) => i[d as usize] = node as INT,
             Op::IValence(d) => i[d as usize] = m.mesh().ring(node).len() as INT,
+            Op::ISpecies(d) => i[d as usize] = m.species(node) as INT,
             Op::IMov(d, x) => i[d as usize] = i[x as usize],
             Op::IBin(g, d, x, y, line) => {
                 i[d as usize] = g
