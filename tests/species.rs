@@ -539,3 +539,138 @@ fn bad_species_scenes_are_refused() {
         .unwrap_err();
     assert!(msg.contains("need a species energy term"), "{msg}");
 }
+
+/// Binder cumulant U = 1 − ⟨m⁴⟩/(3⟨m²⟩²) of the frozen flat L × L periodic
+/// triangular lattice with J per unlike bond, under semi-grand species flips
+/// at Δμ = 0 (the Ising model with J_s = J/2), and its blocked error.
+fn binder(l: usize, kt: f64, equil: usize, sweeps: usize, seed: u64) -> (f64, f64) {
+    let mut m = Membrane::new(periodic_patch(l, l, 1.0).unwrap());
+    let n = m.n_nodes();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    m.set_species_all((0..n).map(|_| rng.gen_range(0..2u8)).collect())
+        .unwrap();
+    let e = Energy {
+        species: Some(Species {
+            count: 2,
+            kappa: None,
+            c0: None,
+            kappa_g: None,
+            j: 1.0,
+        }),
+        ..Energy::default()
+    };
+    let mut mc = Updater::new(&m, e, params(kt, seed)).unwrap();
+    mc.set_species_moves(SpeciesMoves {
+        flips: 1.0,
+        ..SpeciesMoves::default()
+    })
+    .unwrap();
+    for _ in 0..equil {
+        mc.species_sweep(&mut m).unwrap();
+    }
+    let (mut m2, mut m4) = (Vec::with_capacity(sweeps), Vec::with_capacity(sweeps));
+    for _ in 0..sweeps {
+        mc.species_sweep(&mut m).unwrap();
+        let ones = m.species_all().iter().filter(|&&s| s == 1).count() as f64;
+        let mag = (2.0 * ones - n as f64) / n as f64;
+        m2.push(mag * mag);
+        m4.push(mag.powi(4));
+    }
+    // U from 20 blocks: the spread of the block values gives the error.
+    let blocks = 20;
+    let b = sweeps / blocks;
+    let u_of = |a: &[f64], c: &[f64]| {
+        let (s2, s4) = (
+            a.iter().sum::<f64>() / a.len() as f64,
+            c.iter().sum::<f64>() / c.len() as f64,
+        );
+        1.0 - s4 / (3.0 * s2 * s2)
+    };
+    let us: Vec<f64> = (0..blocks)
+        .map(|k| u_of(&m2[k * b..(k + 1) * b], &m4[k * b..(k + 1) * b]))
+        .collect();
+    let mean = us.iter().sum::<f64>() / blocks as f64;
+    let var = us.iter().map(|u| (u - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    (u_of(&m2, &m4), (var / blocks as f64).sqrt())
+}
+
+/// The demixing transition of the frozen flat lattice lies at the triangular
+/// Ising critical point kT_c = 4J_s/ln 3 = 2J/ln 3 ≈ 1.820 J: the Binder
+/// cumulants of L = 12 and L = 24 cross within 3 % of it. Long (minutes):
+/// `cargo test --release --test species -- --ignored --nocapture`; the
+/// measured table is in docs/conventions.md.
+#[test]
+#[ignore]
+fn demixing_transition_is_at_the_triangular_ising_critical_point() {
+    let tc = 2.0 / 3f64.ln();
+    let temps = [1.70, 1.76, 1.82, 1.88, 1.94];
+    let sizes = [(12usize, 60_000usize), (24, 150_000)];
+    let mut u = vec![vec![0.0; temps.len()]; sizes.len()];
+    println!("| kT/J | U(L = 12) | U(L = 24) |\n| ---: | ---: | ---: |");
+    for (t, &kt) in temps.iter().enumerate() {
+        let mut row = format!("| {kt:.2} |");
+        for (s, &(l, sweeps)) in sizes.iter().enumerate() {
+            let (v, err) = binder(l, kt, 5000, sweeps, 17 + t as u64 * 10 + s as u64);
+            u[s][t] = v;
+            row += &format!(" {v:.4} ± {err:.4} |");
+        }
+        println!("{row}");
+    }
+    // The crossing: where U(24) − U(12) changes sign (linear between grid points).
+    let d: Vec<f64> = (0..temps.len()).map(|t| u[1][t] - u[0][t]).collect();
+    let k = (0..temps.len() - 1)
+        .find(|&k| d[k] > 0.0 && d[k + 1] <= 0.0)
+        .expect("the cumulants of the two sizes do not cross on the grid");
+    let cross = temps[k] + (temps[k + 1] - temps[k]) * d[k] / (d[k] - d[k + 1]);
+    println!(
+        "crossing at kT = {cross:.4} J; exact {tc:.4} J ({:+.2} %)",
+        100.0 * (cross / tc - 1.0)
+    );
+    assert!((cross / tc - 1.0).abs() < 0.03, "crossing {cross} vs {tc}");
+}
+
+/// A run with species, swaps and a lowered script energy that reads
+/// `node.species`, checkpointed every 100 sweeps and resumed from sweep 100
+/// in a new process: the final mesh, the trace and the species (saved by the
+/// script) are byte-identical to the uninterrupted run's; the checkpoint
+/// carries the species.
+#[test]
+fn resume_with_species_is_bit_identical() {
+    let d = common::scratch_dir("species", "resume");
+    let s = common::write_script(
+        d.path(),
+        "species.rhai",
+        r#"
+const SWEEPS = 300;
+let mesh = icosphere(3, icosphere_radius(3, 1.2));
+mesh.set_species_random(#{ counts: [110, 52], seed: 4 });
+fn tilt(node, mesh, params) { if node.species == 1 { params.g * node.z } else { 0.0 } }
+let e = helfrich(#{ kappa: 5.0 }) + species(#{ kappa: [5.0, 9.0], c0: [0.0, 0.5], kappa_g: [0.0, -2.0], j: 1.0 })
+      + area_constraint(#{ k: 100.0, target: mesh.area }) + node_energy(Fn("tilt"), #{ g: 0.3 });
+let mc = metropolis(mesh, e, #{ l_min: 1.0, l_max: 1.7, step: 0.15, seed: 3, kawasaki: 0.5, swaps: 0.2 });
+mc.run(SWEEPS, 50);
+save_egg(mesh, "final.json");
+save_trace(mc, "trace.csv");
+let rows = [];
+for i in 0..mesh.nodes { rows.push([mesh.node(i).species]); }
+save_csv("species.csv", ["species"], rows);
+save_csv("counts.csv", ["unlike", "domains", "accepted"], [[mesh.unlike_bonds, mesh.domains(1), mc.stats.species.accepted]]);
+"#,
+    );
+    let rt = common::resume_round_trip(
+        &s,
+        d.path(),
+        &["final.json", "trace.csv", "species.csv", "counts.csv"],
+    );
+    let ck = std::fs::read_to_string(&rt.checkpoint).unwrap();
+    assert!(
+        ck.contains("\"species\""),
+        "the checkpoint carries the species"
+    );
+    assert!(
+        ck.contains("\"kawasaki\""),
+        "the checkpoint carries the swap rates"
+    );
+    let stderr = String::from_utf8_lossy(&rt.first.stderr);
+    assert!(!stderr.contains("not lowered"), "{stderr}");
+}
