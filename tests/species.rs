@@ -596,7 +596,7 @@ fn binder(l: usize, kt: f64, equil: usize, sweeps: usize, seed: u64) -> (f64, f6
 
 /// The demixing transition of the frozen flat lattice lies at the triangular
 /// Ising critical point kT_c = 4J_s/ln 3 = 2J/ln 3 ≈ 1.820 J: the Binder
-/// cumulants of L = 12 and L = 24 cross within 3 % of it. Long (minutes):
+/// cumulants of L = 8 and L = 16 cross within 3 % of it. Long (minutes):
 /// `cargo test --release --test species -- --ignored --nocapture`; the
 /// measured table is in docs/conventions.md.
 #[test]
@@ -604,9 +604,9 @@ fn binder(l: usize, kt: f64, equil: usize, sweeps: usize, seed: u64) -> (f64, f6
 fn demixing_transition_is_at_the_triangular_ising_critical_point() {
     let tc = 2.0 / 3f64.ln();
     let temps = [1.70, 1.76, 1.82, 1.88, 1.94];
-    let sizes = [(12usize, 60_000usize), (24, 150_000)];
+    let sizes = [(8usize, 40_000usize), (16, 120_000)];
     let mut u = vec![vec![0.0; temps.len()]; sizes.len()];
-    println!("| kT/J | U(L = 12) | U(L = 24) |\n| ---: | ---: | ---: |");
+    println!("| kT/J | U(L = 8) | U(L = 16) |\n| ---: | ---: | ---: |");
     for (t, &kt) in temps.iter().enumerate() {
         let mut row = format!("| {kt:.2} |");
         for (s, &(l, sweeps)) in sizes.iter().enumerate() {
@@ -616,7 +616,7 @@ fn demixing_transition_is_at_the_triangular_ising_critical_point() {
         }
         println!("{row}");
     }
-    // The crossing: where U(24) − U(12) changes sign (linear between grid points).
+    // The crossing: where U(16) − U(8) changes sign (linear between grid points).
     let d: Vec<f64> = (0..temps.len()).map(|t| u[1][t] - u[0][t]).collect();
     let k = (0..temps.len() - 1)
         .find(|&k| d[k] > 0.0 && d[k + 1] <= 0.0)

@@ -177,8 +177,9 @@ impl Updater {
         Ok(s)
     }
 
-    /// Attempt the species changes `changes` (node, new species) with the
-    /// extra energy `de0` (bonds, −Δμ ΔN₁).
+    /// Attempt the species changes `changes` (node, new species; at most
+    /// two) with the extra energy `de0` (bonds, −Δμ ΔN₁). No allocation:
+    /// this is the inner loop of the species sweeps.
     fn try_species_change(
         &mut self,
         m: &mut Membrane,
@@ -186,23 +187,31 @@ impl Updater {
         de0: f64,
         u: &mut UserRef,
     ) -> Result<Outcome, String> {
-        let sp = self.energy.species.clone().expect("species term present");
+        debug_assert!(changes.len() <= 2);
         if !self.light(u) {
             m.refresh();
         }
         let gen = m.generation();
         let mut de = de0 + self.species_node_delta(m, changes);
-        let nodes: Vec<usize> = changes.iter().map(|c| c.0).collect();
-        let old: Vec<(usize, u8, f64)> =
-            nodes.iter().map(|&n| (n, m.species(n), m.c0(n))).collect();
-        if u.is_some() {
-            self.set_touched_by_species(m, &nodes);
-            let before = self.species_user_energy(m, &nodes, u)?;
-            let totals = *m.totals();
+        let mut nodes = [0usize; 2];
+        let mut old = [(0u8, 0.0f64); 2];
+        for (k, &(n, _)) in changes.iter().enumerate() {
+            nodes[k] = n;
+            old[k] = (m.species(n), m.c0(n));
+        }
+        let nodes = &nodes[..changes.len()];
+        let apply = |s: &Self, m: &mut Membrane| {
+            let sp = s.energy.species.as_ref().expect("species term present");
             for &(n, to) in changes {
-                Self::set_node_species(&sp, m, n, to);
+                Self::set_node_species(sp, m, n, to);
             }
-            let after = self.species_user_energy(m, &nodes, u);
+        };
+        if u.is_some() {
+            self.set_touched_by_species(m, nodes);
+            let before = self.species_user_energy(m, nodes, u)?;
+            let totals = *m.totals();
+            apply(self, m);
+            let after = self.species_user_energy(m, nodes, u);
             let ok = match after {
                 Ok(a) => {
                     de += a - before;
@@ -211,7 +220,7 @@ impl Updater {
                 Err(_) => false,
             };
             if !ok {
-                for &(n, s, c) in &old {
+                for (&n, &(s, c)) in nodes.iter().zip(&old) {
                     m.set_species(n, s);
                     if m.c0(n) != c {
                         m.set_c0(n, c);
@@ -230,9 +239,7 @@ impl Updater {
         if !self.metropolis(de, 1.0) {
             return Ok(Outcome::Metropolis);
         }
-        for &(n, to) in changes {
-            Self::set_node_species(&sp, m, n, to);
-        }
+        apply(self, m);
         self.species_edited(m, gen);
         Ok(Outcome::Accepted)
     }
