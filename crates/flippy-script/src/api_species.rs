@@ -6,9 +6,9 @@
 use super::convert::{err, lift, node_list, number, Params, SResult};
 use super::handles::{EnergySpec, MeshHandle, MeshView, NodeView};
 use super::Ctx;
-use crate::energy::{Energy, Species};
-use crate::geometry::species::{boundary_length, domains, unlike_bonds};
-use crate::geometry::Membrane;
+use flippy_core::energy::{Energy, Species};
+use flippy_core::geometry::species::{boundary_length, domains, unlike_bonds};
+use flippy_core::geometry::Membrane;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;

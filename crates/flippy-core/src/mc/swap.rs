@@ -251,9 +251,7 @@ impl Updater {
         if self.synced == gen {
             self.synced = m.generation();
         }
-        if self.ade.token == Some(gen) {
-            self.ade.token = Some(m.generation());
-        }
+        self.ade.carry(gen, m.generation());
     }
 
     /// Attempt to exchange the species of nodes `i` and `j` (Metropolis;
