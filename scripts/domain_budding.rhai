@@ -3,7 +3,8 @@
 // (c0 > 0) and every bond between unlike lipids costs J, so the species
 // demix (Kawasaki swaps of neighbours, plus non-local swaps that speed up the
 // coarsening), the domains coarsen, and their boundary (line tension
-// τ ≈ 2J/l_min) and spontaneous curvature push them out into buds. The
+// τ ≈ 2J/l_min) and spontaneous curvature push them out of the surface (caps,
+// the start of domain-induced budding; docs/conventions.md, Lipid species). The
 // script traces the boundary length and the number of domains over sweeps
 // (domain_budding.csv and .png) and draws the vesicle coloured by species.
 //

@@ -672,5 +672,46 @@ save_csv("counts.csv", ["unlike", "domains", "accepted"], [[mesh.unlike_bonds, m
         "the checkpoint carries the swap rates"
     );
     let stderr = String::from_utf8_lossy(&rt.first.stderr);
-    assert!(!stderr.contains("not lowered"), "{stderr}");
+    // `node.species` lowers: no notice that the function runs interpreted
+    // (a function using `mesh.species_counts`, which lowering lacks, gets one).
+    assert!(!stderr.contains("runs in the Rhai interpreter"), "{stderr}");
+}
+
+/// Script errors name the problem: an unknown key of `species`, lists of
+/// the wrong length, a species id out of range, a composition that does not
+/// fit the mesh, swap rates without species.
+#[test]
+fn species_script_errors_are_clear() {
+    let d = common::scratch_dir("species", "errors");
+    let head = "let mesh = icosphere(3, icosphere_radius(3, 1.2));\n";
+    for (body, want) in [
+        (
+            "let e = species(#{ kapa: [1.0, 2.0] });",
+            "species: unknown parameter `kapa` (did you mean `kappa`?)",
+        ),
+        (
+            "let e = species(#{ kappa: [1.0, 2.0], c0: [0.0] });",
+            "species: `c0` has 1 values for 2 species",
+        ),
+        ("mesh.set_species([0, 1], 300);", "set_species: species must be 0 … 254, got 300"),
+        (
+            "mesh.set_species_random(#{ counts: [100, 10] });",
+            "`counts` sum to 110, but the mesh has 162 nodes",
+        ),
+        (
+            "let mc = metropolis(mesh, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.7, kawasaki: 1.0 });",
+            "kawasaki / swaps / species_flips need a species energy term",
+        ),
+        (
+            "let mc = metropolis(mesh, helfrich(#{ kappa: 1.0 }), #{ l_min: 1.0, l_max: 1.7, kawasaky: 1.0 });",
+            "unknown parameter `kawasaky` (did you mean `kawasaki`?)",
+        ),
+    ] {
+        let s = common::write_script(d.path(), "bad.rhai", &format!("{head}{body}\n"));
+        let out = common::run_quiet(&s, &d.path().join("out"), &[]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{body}: ran");
+        assert!(stderr.contains(want), "{body}: wanted “{want}”, got {stderr}");
+        assert!(stderr.contains("bad.rhai:2"), "{body}: no line in {stderr}");
+    }
 }
