@@ -5,7 +5,7 @@
 //! Cases and their exact references:
 //! * sphere: `½∮(2H)² dA = 8π` per unit κ, for any radius;
 //! * prolate (c/a = 2) and oblate (c/a = 0.5) spheroids: the icosphere scaled along z, as
-//!   in `tests/spheroid.rs`, against 1-D quadrature ([`spheroid_bending_energy`]);
+//!   in `tests/library/spheroid.rs`, against 1-D quadrature ([`spheroid_bending_energy`]);
 //! * the deflated vesicle at reduced volume v = 0.6, relaxed at kT = 0 with area and volume
 //!   constraints ([`relax()`], stopping rule in [`mod@flippy_core::mc::relax`]), against the oblate
 //!   (discocyte) axisymmetric minimum ([`axisymmetric_reference`], e ≈ 1.95568 in units of
@@ -339,7 +339,7 @@ pub fn accuracy_chart(o: &AccuracyOptions) -> Result<Vec<Row>, String> {
         .map_err(|e| format!("cannot create output directory {}: {e}", o.out.display()))?;
     let t_all = Instant::now();
     let reference = if o.cases.contains(&Case::Vesicle) {
-        Some(axisymmetric_reference(V_TARGET, Branch::Oblate)?)
+        Some(axisymmetric_reference(V_TARGET, Branch::Oblate).map_err(|e| e.to_string())?)
     } else {
         None
     };
@@ -436,7 +436,11 @@ fn measure(
                 starts.insert(n, m.clone());
             }
             let v = m.reduced_volume();
-            let e_v = limit(axisymmetric_reference(v, Branch::Oblate)?.reduced_energy);
+            let e_v = limit(
+                axisymmetric_reference(v, Branch::Oblate)
+                    .map_err(|e| e.to_string())?
+                    .reduced_energy,
+            );
             let e = bending_energy(&m, scheme) / e8;
             let fig = VesicleFigures {
                 v,

@@ -64,13 +64,17 @@
 //! (prolate: 4e-8 at `v = 0.3`, 3e-5 at 0.2; raise the resolution for long cigars), and
 //! about 1e-8 for stomatocytes at `v ≥ 0.3` (3e-7 at 0.2).
 
+mod ade;
 mod arc_map;
 mod continuation;
+mod error;
 mod model;
 mod polygon;
 mod solver;
 mod tangent_angle;
 
+#[cfg(test)]
+mod ade_tests;
 #[cfg(test)]
 mod figures;
 #[cfg(test)]
@@ -80,6 +84,12 @@ use std::fmt;
 use std::rc::Rc;
 use std::str::FromStr;
 
+pub use ade::{
+    ade_reference, ade_reference_with, limit_delta_a, AdeBranch, AdeShape, AreaDifference,
+};
+pub use error::AxisymmetricError;
+
+use ade::WithAde;
 use arc_map::{find_neck, ArcMap};
 use continuation::{follow_branch, refine, shape_from};
 use model::Model;
@@ -122,16 +132,14 @@ impl fmt::Display for Branch {
 }
 
 impl FromStr for Branch {
-    type Err = String;
+    type Err = AxisymmetricError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let t = s.trim().to_ascii_lowercase();
         Branch::ALL
             .into_iter()
             .find(|b| b.name() == t)
-            .ok_or_else(|| {
-                format!("unknown vesicle branch '{s}' (valid: prolate, oblate, stomatocyte)")
-            })
+            .ok_or_else(|| AxisymmetricError::UnknownBranch(s.to_string()))
     }
 }
 
@@ -166,15 +174,13 @@ impl Parametrization {
 }
 
 impl FromStr for Parametrization {
-    type Err = String;
+    type Err = AxisymmetricError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s.trim().to_ascii_lowercase().as_str() {
             "tangent-angle" | "tangent_angle" | "tangentangle" => Ok(Parametrization::TangentAngle),
             "polygon" => Ok(Parametrization::Polygon),
-            _ => Err(format!(
-                "unknown contour parametrization '{s}' (valid: tangent-angle, polygon)"
-            )),
+            _ => Err(AxisymmetricError::UnknownParametrization(s.to_string())),
         }
     }
 }
@@ -188,6 +194,9 @@ pub struct AxisymmetricShape {
     pub branch: Branch,
     /// `W / (8π)` with `W = ½∫(2H)² dA`: 1 for the sphere, scale free.
     pub reduced_energy: f64,
+    /// Reduced area difference `Δa = M / (4π R₀)` (`M = ∮H dA`, `R₀ = √(A/4π)`; 1 for the
+    /// sphere), the quantity the area-difference energy reads ([`ade_reference`]).
+    pub delta_a: f64,
     /// Generating contour `(r, z)` from the north pole (`r = 0`) to the south pole
     /// (`r = 0`), scaled to area `4π`, `z` shifted so the two poles are placed symmetrically
     /// about `z = 0`.
@@ -205,7 +214,10 @@ pub struct AxisymmetricShape {
 ///
 /// Errors if `v` is outside `(0, 1]`, or if the branch cannot be followed to `v` (it ends,
 /// self-intersects, or the solver does not converge); the message says which.
-pub fn axisymmetric_reference(v: f64, branch: Branch) -> Result<AxisymmetricShape, String> {
+pub fn axisymmetric_reference(
+    v: f64,
+    branch: Branch,
+) -> Result<AxisymmetricShape, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
     axisymmetric_reference_with(v, branch, p.default_resolution(), p)
 }
@@ -217,7 +229,7 @@ pub fn axisymmetric_reference_with(
     branch: Branch,
     resolution: usize,
     param: Parametrization,
-) -> Result<AxisymmetricShape, String> {
+) -> Result<AxisymmetricShape, AxisymmetricError> {
     let mut shapes = branch_curve_with(branch, &[v], resolution, param)?;
     Ok(shapes.remove(0))
 }
@@ -225,7 +237,10 @@ pub fn axisymmetric_reference_with(
 /// Minimum-energy shapes on `branch` at every reduced volume in `vs` (any order), by a
 /// single continuation along the branch at the default tangent-angle resolution; cheaper
 /// than separate calls when tabulating a curve.
-pub fn branch_curve(branch: Branch, vs: &[f64]) -> Result<Vec<AxisymmetricShape>, String> {
+pub fn branch_curve(
+    branch: Branch,
+    vs: &[f64],
+) -> Result<Vec<AxisymmetricShape>, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
     branch_curve_with(branch, vs, p.default_resolution(), p)
 }
@@ -236,30 +251,24 @@ pub fn branch_curve_with(
     vs: &[f64],
     resolution: usize,
     param: Parametrization,
-) -> Result<Vec<AxisymmetricShape>, String> {
+) -> Result<Vec<AxisymmetricShape>, AxisymmetricError> {
     for &v in vs {
         if !(v > 0.0 && v <= 1.0) {
-            return Err(format!(
-                "reduced volume must lie in (0, 1], got {v} (1 is the sphere)"
-            ));
+            return Err(AxisymmetricError::ReducedVolume(v));
         }
     }
     let symmetric = branch.symmetric();
     let (coarse, fine, half) = match param {
         Parametrization::TangentAngle => {
             if resolution < 8 {
-                return Err(format!(
-                    "tangent-angle resolution must be at least 8 sine modes, got {resolution}"
-                ));
+                return Err(AxisymmetricError::TooFewModes(resolution));
             }
             let coarse = Scheme::new(param, resolution.min(COARSE_MODES), symmetric);
             (coarse, Scheme::new(param, resolution, symmetric), None)
         }
         Parametrization::Polygon => {
             if resolution < 16 {
-                return Err(format!(
-                    "polygon resolution must be at least 16 segments, got {resolution}"
-                ));
+                return Err(AxisymmetricError::TooFewSegments(resolution));
             }
             let n = resolution.div_ceil(4) * 4;
             let c = if symmetric {
@@ -280,26 +289,45 @@ pub fn branch_curve_with(
         .map(|(&v, (model, x))| match &half {
             None => {
                 let (m, sol) = refine(model.as_ref(), &x, &fine, v, branch)?;
-                Ok(shape_from(m.as_ref(), &sol, v, branch, sol.e))
+                let da = delta_a_of(m.as_ref(), &sol.x);
+                Ok(shape_from(m.as_ref(), &sol, v, branch, (sol.e, da)))
             }
             Some(half) => {
                 let (mh, sh) = refine(model.as_ref(), &x, half, v, branch)?;
                 let (m, sol) = refine(mh.as_ref(), &sh.x, &fine, v, branch)?;
                 // Both errors expand in even powers of h, so this removes the h² term.
-                let e = (4.0 * sol.e - sh.e) / 3.0;
-                Ok(shape_from(m.as_ref(), &sol, v, branch, e))
+                let e = richardson(sol.e, sh.e);
+                let da = richardson(
+                    delta_a_of(m.as_ref(), &sol.x),
+                    delta_a_of(mh.as_ref(), &sh.x),
+                );
+                Ok(shape_from(m.as_ref(), &sol, v, branch, (e, da)))
             }
         })
         .collect()
 }
 
+/// The h⁴ estimate from polygon results at `N` (`fine`) and `N/2` (`half`) segments.
+fn richardson(fine: f64, half: f64) -> f64 {
+    (4.0 * fine - half) / 3.0
+}
+
+/// `Δa` of the contour `x` of `m`.
+fn delta_a_of(m: &dyn Model, x: &[f64]) -> f64 {
+    m.eval(x, false)
+        .expect("a converged solution is a valid contour")
+        .delta_a
+}
+
 /// A discretisation at a given resolution; builds models, adapted to a contour if one is
-/// given (the tangent-angle stomatocyte refines its neck).
+/// given (a tangent-angle stomatocyte or pear refines its neck), with an area-difference
+/// term if one is set.
 #[derive(Clone, Copy)]
 struct Scheme {
     param: Parametrization,
     resolution: usize,
     symmetric: bool,
+    term: Option<AreaDifference>,
 }
 
 impl Scheme {
@@ -308,10 +336,27 @@ impl Scheme {
             param,
             resolution,
             symmetric,
+            term: None,
+        }
+    }
+
+    /// The same scheme with the area-difference `term` added to its models.
+    fn with_term(self, term: AreaDifference) -> Self {
+        Scheme {
+            term: Some(term),
+            ..self
         }
     }
 
     fn build(&self, like: Option<&dyn Fn(f64) -> f64>) -> Rc<dyn Model> {
+        let plain = self.build_plain(like);
+        match self.term {
+            Some(term) => Rc::new(WithAde::new(plain, term)),
+            None => plain,
+        }
+    }
+
+    fn build_plain(&self, like: Option<&dyn Fn(f64) -> f64>) -> Rc<dyn Model> {
         match self.param {
             Parametrization::TangentAngle => {
                 let neck = if self.symmetric {
@@ -337,9 +382,9 @@ pub fn branch_crossing(
     lo: f64,
     hi: f64,
     resolution: usize,
-) -> Result<f64, String> {
+) -> Result<f64, AxisymmetricError> {
     let p = Parametrization::TangentAngle;
-    let gap = |v: f64| -> Result<f64, String> {
+    let gap = |v: f64| -> Result<f64, AxisymmetricError> {
         Ok(
             axisymmetric_reference_with(v, a, resolution, p)?.reduced_energy
                 - axisymmetric_reference_with(v, b, resolution, p)?.reduced_energy,
@@ -348,9 +393,14 @@ pub fn branch_crossing(
     let (mut x0, mut x1) = (lo, hi);
     let (mut f0, mut f1) = (gap(x0)?, gap(x1)?);
     if f0 * f1 > 0.0 {
-        return Err(format!(
-            "{a} and {b} energies do not cross in [{lo}, {hi}] (gaps {f0:.4} and {f1:.4})"
-        ));
+        return Err(AxisymmetricError::NoCrossing {
+            a,
+            b,
+            lo,
+            hi,
+            gap_lo: f0,
+            gap_hi: f1,
+        });
     }
     let mut side = 0;
     while (x1 - x0).abs() > 1e-5 {

@@ -28,9 +28,20 @@ fn check_gradients(m: &dyn Model, x: &[f64]) {
         let ep = m.eval(&xp, false).unwrap();
         xp[k] -= 2.0 * h;
         let em = m.eval(&xp, false).unwrap();
-        let fd = [ep.e - em.e, ep.v - em.v, ep.closure - em.closure].map(|d| d / (2.0 * h));
-        let an = [ev.grad_e[k], ev.grad_v[k], ev.grad_closure[k]];
-        for q in 0..3 {
+        let fd = [
+            ep.e - em.e,
+            ep.v - em.v,
+            ep.closure - em.closure,
+            ep.delta_a - em.delta_a,
+        ]
+        .map(|d| d / (2.0 * h));
+        let an = [
+            ev.grad_e[k],
+            ev.grad_v[k],
+            ev.grad_closure[k],
+            ev.grad_delta_a[k],
+        ];
+        for q in 0..4 {
             assert!(
                 (fd[q] - an[q]).abs() < 1e-6 * (1.0 + an[q].abs()),
                 "variable {k}, quantity {q}: finite difference {} vs analytic {}",
@@ -213,38 +224,48 @@ fn stomatocyte_energy_rises_towards_two_as_the_volume_shrinks() {
 
 #[test]
 fn branches_end_with_a_clear_error() {
-    let err = axisymmetric_reference(0.45, Branch::Oblate).unwrap_err();
+    let err = axisymmetric_reference(0.45, Branch::Oblate)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("oblate") && err.contains("intersects itself"),
         "{err}"
     );
-    let err = axisymmetric_reference(0.7, Branch::Stomatocyte).unwrap_err();
+    let err = axisymmetric_reference(0.7, Branch::Stomatocyte)
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("stomatocyte") && err.contains("past v = 0.66"),
         "{err}"
     );
     for v in [0.0, -0.1, 1.01, f64::NAN] {
-        let err = axisymmetric_reference(v, Branch::Prolate).unwrap_err();
+        let err = axisymmetric_reference(v, Branch::Prolate)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("(0, 1]"), "{err}");
     }
-    let err = "discocyte".parse::<Branch>().unwrap_err();
+    let err = "discocyte".parse::<Branch>().unwrap_err().to_string();
     assert!(err.contains("prolate, oblate, stomatocyte"), "{err}");
     assert_eq!("Stomatocyte".parse::<Branch>(), Ok(Branch::Stomatocyte));
     assert_eq!("polygon".parse::<Parametrization>(), Ok(POLY));
     for p in [TA, POLY] {
         assert_eq!(p.name().parse::<Parametrization>(), Ok(p));
     }
-    let err = "spline".parse::<Parametrization>().unwrap_err();
+    let err = "spline".parse::<Parametrization>().unwrap_err().to_string();
     assert_eq!(
         err,
         "unknown contour parametrization 'spline' (valid: tangent-angle, polygon)"
     );
-    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 7, TA).unwrap_err();
+    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 7, TA)
+        .unwrap_err()
+        .to_string();
     assert_eq!(
         err,
         "tangent-angle resolution must be at least 8 sine modes, got 7"
     );
-    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 15, POLY).unwrap_err();
+    let err = axisymmetric_reference_with(0.6, Branch::Oblate, 15, POLY)
+        .unwrap_err()
+        .to_string();
     assert_eq!(
         err,
         "polygon resolution must be at least 16 segments, got 15"

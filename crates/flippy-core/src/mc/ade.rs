@@ -29,6 +29,28 @@ impl AdeTrack {
             self.token = Some(new);
         }
     }
+
+    /// The running M for `m` in fixed point, brought up to date from
+    /// scratch if the membrane changed behind the updater's back (for the
+    /// parallel sweep, which adds the ΔM of the moves it accepts).
+    pub(super) fn current(&mut self, m: &Membrane) -> &mut mean_curvature::FixedM {
+        if self.token != Some(m.generation()) {
+            self.q = mean_curvature::total_fixed(m.mesh());
+            self.token = Some(m.generation());
+        }
+        &mut self.q
+    }
+
+    /// Mark the running M current for `m` as it is now.
+    pub(super) fn mark_current(&mut self, m: &Membrane) {
+        self.token = Some(m.generation());
+    }
+
+    /// (generation, M) as kept, for tests.
+    #[cfg(test)]
+    pub(super) fn raw(&self) -> (Option<u64>, mean_curvature::FixedM) {
+        (self.token, self.q)
+    }
 }
 
 impl Updater {

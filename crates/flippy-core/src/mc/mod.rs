@@ -24,6 +24,7 @@ mod flip;
 pub mod layout;
 mod metropolis;
 mod node_move;
+mod parallel;
 mod params;
 mod particles;
 pub mod relax;
@@ -97,6 +98,8 @@ pub struct Updater {
     ade: ade::AdeTrack,
     /// Species moves per sweep ([`swap`]).
     species_moves: SpeciesMoves,
+    /// The parallel move sweep's state (`domains` ≥ 2, see [`parallel`]).
+    parallel: Option<Box<parallel::Parallel>>,
 }
 
 /// Outcome of one attempted update.
@@ -152,6 +155,7 @@ impl Updater {
             strict: strict::Strict::default(),
             ade: ade::AdeTrack::default(),
             species_moves: SpeciesMoves::default(),
+            parallel: None,
         };
         u.sync(m);
         Ok(u)

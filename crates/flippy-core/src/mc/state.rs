@@ -35,6 +35,14 @@ pub struct UpdaterState {
     /// Species moves per sweep (absent: none).
     #[serde(default, skip_serializing_if = "SpeciesMoves::is_none")]
     pub species_moves: SpeciesMoves,
+    /// Domains of the parallel move sweep (0: serial; absent in older
+    /// checkpoints and in serial ones).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub domains: usize,
+}
+
+fn is_zero(d: &usize) -> bool {
+    *d == 0
 }
 
 impl Updater {
@@ -55,6 +63,7 @@ impl Updater {
             edges_stale: self.edges_stale,
             layout: self.layout.clone(),
             species_moves: self.species_moves,
+            domains: self.domains(),
         }
     }
 
@@ -97,6 +106,7 @@ impl Updater {
                 m.n_nodes()
             ));
         }
+        self.set_domains(m, s.domains)?;
         self.synced = m.generation();
         Ok(())
     }

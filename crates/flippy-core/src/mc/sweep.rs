@@ -26,6 +26,9 @@ impl Updater {
 
     /// [`Updater::move_sweep`] with a borrowed user energy.
     pub fn move_sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
+        if self.parallel.is_some() {
+            return self.parallel_move_sweep(m, u);
+        }
         self.sync(m);
         self.shuffle_order(|i| !m.mesh().is_frame(i as usize));
         self.visit_order(m, |s, m, i| {
