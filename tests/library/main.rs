@@ -37,6 +37,7 @@ mod script_errors;
 mod scripts_smoke;
 mod soak;
 mod soundness;
+mod species;
 mod spheroid;
 mod stability;
 mod tether;

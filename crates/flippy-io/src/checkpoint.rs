@@ -129,6 +129,14 @@ pub enum CheckpointError {
         /// Nodes of its egg.
         nodes: usize,
     },
+    /// The species array is neither empty nor one value per node.
+    #[error("checkpoint has {values} species for {nodes} nodes")]
+    SpeciesCount {
+        /// Values in the checkpoint.
+        values: usize,
+        /// Nodes of its egg.
+        nodes: usize,
+    },
     /// An updater checkpoint given where a run checkpoint is needed.
     #[error(
         "this is an updater checkpoint (written by `checkpoint(mc, path)`), not a run checkpoint: \
@@ -284,6 +292,9 @@ pub struct Checkpoint {
     pub egg: serde_json::Value,
     /// Spontaneous curvature per node.
     pub c0: Vec<f64>,
+    /// Lipid species per node (absent: the membrane has none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub species: Vec<u8>,
     /// The running global sums, bit for bit.
     pub totals: Totals,
     /// Native energy terms.
@@ -310,6 +321,7 @@ impl Checkpoint {
             boundary: m.mesh().boundary(),
             egg,
             c0: m.c0_all().to_vec(),
+            species: m.species_all().to_vec(),
             totals: *m.totals(),
             energy: energy.clone(),
             updater,
@@ -362,6 +374,12 @@ impl Checkpoint {
             });
         }
         let mut m = Membrane::with_c0(mesh.mesh().clone(), self.c0.clone());
+        if m.set_species_all(self.species.clone()).is_err() {
+            return Err(CheckpointError::SpeciesCount {
+                values: self.species.len(),
+                nodes: m.n_nodes(),
+            });
+        }
         m.restore_totals(self.totals);
         Ok(m)
     }

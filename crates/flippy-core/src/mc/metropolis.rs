@@ -3,7 +3,6 @@
 //! alternative bending scheme and the user-written term.
 
 use super::{Updater, UserEnergyForm, UserRef};
-use crate::energy::local_bending;
 use crate::geometry::Membrane;
 use rand::Rng;
 
@@ -37,7 +36,7 @@ impl Updater {
     ) -> Result<f64, String> {
         let mut e = 0.0;
         if let Some((k, scheme)) = self.energy.local_scheme() {
-            e += k * local_bending(m, scheme, &self.touched, None);
+            e += self.energy.local_bending(m, k, scheme, &self.touched, None);
         }
         if u.is_some() {
             e += self.user_energy(m, i, u)?;

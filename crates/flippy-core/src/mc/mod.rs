@@ -31,12 +31,14 @@ pub mod relax;
 mod state;
 mod stats;
 mod strict;
+mod swap;
 mod sweep;
 
 pub use params::{BondRule, FlipMode, McParams, MoveShape};
 pub use relax::{relax, RelaxOptions, RelaxReport};
 pub use state::UpdaterState;
 pub use stats::{KindStats, Stats};
+pub use swap::SpeciesMoves;
 
 use crate::energy::Energy;
 use crate::geometry::{FlipPreview, Membrane, MovePreview, MoveUndo};
@@ -94,6 +96,8 @@ pub struct Updater {
     minimal_geometry: bool,
     strict: strict::Strict,
     ade: ade::AdeTrack,
+    /// Species moves per sweep ([`swap`]).
+    species_moves: SpeciesMoves,
     /// The parallel move sweep's state (`domains` ≥ 2, see [`parallel`]).
     parallel: Option<Box<parallel::Parallel>>,
 }
@@ -150,6 +154,7 @@ impl Updater {
             minimal_geometry: true,
             strict: strict::Strict::default(),
             ade: ade::AdeTrack::default(),
+            species_moves: SpeciesMoves::default(),
             parallel: None,
         };
         u.sync(m);

@@ -6,7 +6,7 @@ use super::resume::install;
 use crate::convert::{err, lift, Params, SResult};
 use crate::handles::{EnergySpec, McHandle, McState, MeshHandle};
 use crate::{lower, Ctx};
-use flippy_core::mc::{BondRule, FlipMode, McParams, MoveShape, Updater};
+use flippy_core::mc::{BondRule, FlipMode, McParams, MoveShape, SpeciesMoves, Updater};
 use flippy_core::mesh::Mesh;
 use flippy_core::spatial::{self, CellList};
 use flippy_io::checkpoint::UpdaterOrigin;
@@ -29,9 +29,26 @@ const MC_KEYS: &[&str] = &[
     "strict_self_avoidance",
     "frame_tension",
     "box_step",
+    "kawasaki",
+    "swaps",
+    "species_flips",
+    "delta_mu",
     "domains",
     "threads",
 ];
+
+/// The species moves of `metropolis`'s options (attempts per node per sweep).
+pub(super) fn parse_species_moves(map: &Map) -> SResult<SpeciesMoves> {
+    let p = Params::new("metropolis", map.clone(), MC_KEYS)?;
+    let s = SpeciesMoves {
+        kawasaki: p.non_negative("kawasaki", Some(0.0))?,
+        swaps: p.non_negative("swaps", Some(0.0))?,
+        flips: p.non_negative("species_flips", Some(0.0))?,
+        delta_mu: p.f64_or("delta_mu", 0.0)?,
+    };
+    lift(s.validate().map_err(|e| format!("metropolis: {e}")))?;
+    Ok(s)
+}
 
 /// The updater options `domains` (the parallel move sweep's domains, 0 or
 /// 1: serial; part of what the chain depends on) and `threads` (worker

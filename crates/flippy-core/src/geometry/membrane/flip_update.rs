@@ -47,6 +47,11 @@ impl FlipPreview {
     pub fn areas(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
         self.nodes.iter().map(|f| (f.node, f.geom.area))
     }
+
+    /// New Helfrich terms of the flip's four nodes (i, j, k, l).
+    pub fn helfrichs(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.nodes.iter().map(|f| (f.node, f.geom.helf))
+    }
 }
 
 impl Membrane {
