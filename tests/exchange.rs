@@ -145,6 +145,7 @@ fn check_ladder(t: LadderTest) {
         .map(|(&kt, &h)| Rung {
             kt,
             energy: Energy::default(),
+            c0: None,
             user: Some(Box::new(DoubleWell {
                 c,
                 x0,
@@ -161,14 +162,14 @@ fn check_ladder(t: LadderTest) {
     let every = t.every;
     let mut up: Vec<Vec<f64>> = vec![Vec::new(); n];
     ladder.run(t.rounds / 20, every, |_, _, _| {}).unwrap();
-    ladder.round_trips.clear();
+    ladder.clear_round_trips();
     ladder
         .run(t.rounds, every, |r, m, _| {
             let z = m.mesh().position(c).z - x0.z;
             up[r].push(if z > 0.0 { 1.0 } else { 0.0 });
         })
         .unwrap();
-    let trips = &ladder.round_trips;
+    let trips = ladder.round_trips();
     assert!(trips.len() >= 100, "only {} round trips", trips.len());
     let trip = trips.iter().sum::<u64>() as f64 / trips.len() as f64 * every as f64;
     let len = (4.0 * trip) as usize;
@@ -274,6 +275,7 @@ fn swap_decisions_recomputed_from_scratch() {
         .map(|r| Rung {
             kt: kts[r],
             energy: Energy::default(),
+            c0: None,
             user: Some(Box::new(DoubleWell {
                 c,
                 x0,
@@ -331,8 +333,8 @@ fn swap_decisions_recomputed_from_scratch() {
     }
     let rates = ladder.pair_acceptance();
     for i in 0..3 {
-        assert_eq!(ladder.pair_attempts[i], attempts[i]);
-        assert_eq!(ladder.pair_accepted[i], accepted[i]);
+        assert_eq!(ladder.pair_attempts()[i], attempts[i]);
+        assert_eq!(ladder.pair_accepted()[i], accepted[i]);
         let rate = accepted[i] as f64 / attempts[i] as f64;
         assert_eq!(rates[i], rate);
         assert!(rate > 0.01 && rate < 0.99, "pair {i}: rate {rate}");
@@ -342,11 +344,13 @@ fn swap_decisions_recomputed_from_scratch() {
         Rung {
             kt: 1.0,
             energy: Energy::default(),
+            c0: None,
             user: None,
         },
         Rung {
             kt: 0.0,
             energy: Energy::default(),
+            c0: None,
             user: None,
         },
     ];

@@ -69,7 +69,7 @@ pub fn run_demo(
     n_triang: usize,
     sweeps: u64,
     seed: u64,
-    user: Option<Box<dyn UserEnergy>>,
+    user: Option<Box<dyn UserEnergy + Send>>,
     strict: bool,
     visit_block: Option<usize>,
 ) -> Result<BenchResult, String> {

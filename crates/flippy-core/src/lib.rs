@@ -7,7 +7,7 @@
 //! (one attempted move or flip: mc → energy → geometry) stays inside this crate,
 //! so crate boundaries never sit on it. [`self_intersect`] is the whole-mesh
 //! self-intersection test, on the same pair predicates as the updater's strict
-//! self-avoidance. The state is serde-serializable, for checkpoints.
+//! self-avoidance. [`exchange`] runs a ladder of updaters as replica exchange. The state is serde-serializable, for checkpoints.
 
 #![warn(missing_docs)]
 // Every `unsafe` block states why it is sound, and so does every unsafe
@@ -16,6 +16,7 @@
 #![deny(unsafe_op_in_unsafe_fn)]
 
 pub mod energy;
+pub mod exchange;
 pub mod geometry;
 pub mod mc;
 pub mod mesh;

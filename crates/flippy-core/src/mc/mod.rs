@@ -56,8 +56,11 @@ pub type UserRef<'a> = Option<&'a mut dyn UserEnergy>;
 pub struct Updater {
     /// Native energy terms.
     pub energy: Energy,
-    /// Optional user-written energy term, added to the native terms.
-    pub user: Option<Box<dyn UserEnergy>>,
+    /// Optional user-written energy term, added to the native terms. `Send`
+    /// so that an updater can sweep on another thread (replica exchange):
+    /// native and lowered energies are; the Rhai interpreter's adapter is
+    /// lent per call instead ([`UserRef`]) and never stored here.
+    pub user: Option<Box<dyn UserEnergy + Send>>,
     params: McParams,
     rng: Xoshiro256PlusPlus,
     cells: Option<CellList>,

@@ -102,7 +102,7 @@ use vm::{execute, Op, RegisterFile, RuntimeError};
 pub fn lower_user_energy(
     ctx: &NativeCallContext,
     spec: &UserSpec,
-) -> Result<Box<dyn UserEnergy>, String> {
+) -> Result<Box<dyn UserEnergy + Send>, String> {
     Ok(Box::new(LoweredEnergy::compile(ctx, spec)?))
 }
 
@@ -124,7 +124,7 @@ pub enum LowerFailure {
 pub fn lower_or_reject(
     ctx: &NativeCallContext,
     spec: &UserSpec,
-) -> Result<Box<dyn UserEnergy>, LowerFailure> {
+) -> Result<Box<dyn UserEnergy + Send>, LowerFailure> {
     match LoweredEnergy::compile_checked(ctx, spec) {
         Ok(e) => Ok(Box::new(e)),
         Err((why, None)) => Err(LowerFailure::Unsupported(why)),
