@@ -199,6 +199,8 @@ fn checkpoint() -> Value {
             changes: Vec::new(),
             state: Some(state),
         }],
+        ladders: Vec::new(),
+        writer_ladder: None,
     };
     serde_json::to_value(run).unwrap()
 }

@@ -320,6 +320,29 @@ pub struct RunCheckpoint {
     pub writer: usize,
     /// Every updater the script made, in creation order.
     pub updaters: Vec<UpdaterRecord>,
+    /// Every replica-exchange ladder the script made, in creation order
+    /// (absent from the file when there are none, so runs without one
+    /// write what they wrote before ladders existed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ladders: Vec<LadderRecord>,
+    /// The ladder whose exchange round the checkpoint was taken at, when it
+    /// was taken in one (then `writer` only names an updater that exists).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub writer_ladder: Option<usize>,
+}
+
+/// One replica-exchange ladder of a run: how it was made, how many exchange
+/// rounds it had done, and its complete state (every walker's membrane and
+/// updater, the swap stream, counters, histories and samples) if the script
+/// still held it. Origin and state are the script layer's JSON, opaque here.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct LadderRecord {
+    /// How it was made (rungs, parameters, exchange interval).
+    pub origin: serde_json::Value,
+    /// Exchange rounds completed at the checkpoint.
+    pub rounds: u64,
+    /// Its state, unless the script had already dropped it.
+    pub state: Option<serde_json::Value>,
 }
 
 impl RunCheckpoint {
@@ -396,7 +419,15 @@ impl RunCheckpoint {
                 }
             }
         }
-        if c.updaters[c.writer].state.is_none() {
+        if let Some(l) = c.writer_ladder {
+            if c.ladders.get(l).is_none_or(|r| r.state.is_none()) {
+                return Err(format!(
+                    "corrupt checkpoint: it was taken at replica-exchange ladder {} of {}, which has no state",
+                    l + 1,
+                    c.ladders.len()
+                ));
+            }
+        } else if c.updaters[c.writer].state.is_none() {
             return Err("corrupt checkpoint: the updater it was taken at has no state".into());
         }
         Ok(c)

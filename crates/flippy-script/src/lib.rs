@@ -16,6 +16,7 @@ pub mod api_mc_export {
     pub use super::api_mc::{capture_state, write_checkpoint, write_run_checkpoint};
 }
 mod api_energy;
+pub mod api_exchange;
 mod api_io;
 mod api_mc;
 mod api_mesh;
@@ -35,7 +36,7 @@ pub mod user;
 
 // The modules were written as parts of one crate (`crate::mesh::…`,
 // `crate::io::…`); these private aliases keep those paths valid.
-use flippy_core::{energy, geometry, mc, mesh, spatial};
+use flippy_core::{energy, exchange, geometry, mc, mesh, spatial};
 mod io {
     pub use flippy_io::*;
     pub use flippy_plot::render;
@@ -411,6 +412,7 @@ impl ScriptHost {
         api_spectrum::register(&mut engine);
         api_terms::register(&mut engine);
         api_report::register(&mut engine, &ctx);
+        api_exchange::register(&mut engine, &ctx);
         ScriptHost { engine, ctx }
     }
 

@@ -20,10 +20,11 @@
 //! whose control flow depends only on constants and sweep counts reaches the
 //! same point again, and then continues exactly as the uninterrupted run.
 
+use super::api_exchange::{RexHandle, RexState};
 use super::handles::{McHandle, McState};
 use crate::io::checkpoint::{
-    Checkpoint, ParamChange, RunCheckpoint, RunIdentity, UpdaterOrigin, UpdaterRecord,
-    RUN_CHECKPOINT_FORMAT, RUN_CHECKPOINT_VERSION,
+    Checkpoint, LadderRecord, ParamChange, RunCheckpoint, RunIdentity, UpdaterOrigin,
+    UpdaterRecord, RUN_CHECKPOINT_FORMAT, RUN_CHECKPOINT_VERSION,
 };
 use std::cell::RefCell;
 use std::rc::{Rc, Weak};
@@ -56,6 +57,36 @@ struct Entry {
     phase: Phase,
 }
 
+/// One logged replica-exchange ladder: like an [`Entry`], counted in
+/// exchange rounds, its state the script layer's JSON.
+struct LadderEntry {
+    origin: serde_json::Value,
+    handle: Weak<RefCell<RexState>>,
+    /// Rounds completed (virtual while replaying).
+    rounds: u64,
+    /// Sweeps of all its walkers per round (for the run's sweep total).
+    sweeps_per_round: u64,
+    phase: LadderPhase,
+}
+
+/// Where one logged ladder is in a resumed run (see [`Phase`]).
+enum LadderPhase {
+    Live,
+    Replaying {
+        target: u64,
+        state: Option<serde_json::Value>,
+    },
+    Finished,
+}
+
+/// What a fast-forwarded ladder call should do.
+pub enum LadderAdvance {
+    /// Run this many rounds for real.
+    Run(u64),
+    /// Install this state, then run this many rounds.
+    InstallThenRun(serde_json::Value, u64),
+}
+
 /// What a fast-forwarded call should do.
 pub enum Advance {
     /// Run this many sweeps for real (all of them when not replaying).
@@ -78,6 +109,13 @@ pub struct RunLog {
     replaying: bool,
     /// Index of the updater that completed the latest sweep.
     last_swept: Option<usize>,
+    /// Replica-exchange ladders, in creation order.
+    ladders: Vec<LadderEntry>,
+    /// The checkpoint's ladder it was taken at (then `writer` is no updater).
+    writer_ladder: Option<usize>,
+    /// The ladder that completed the latest round, if that was the run's
+    /// latest step (a sweep of an updater clears it).
+    last_ladder: Option<usize>,
 }
 
 fn mismatch(k: usize, what: String) -> String {
@@ -103,7 +141,13 @@ impl RunLog {
     /// Resume `plan`: the script's updaters will be checked against it and
     /// fast-forwarded to it.
     pub fn start_replay(&mut self, plan: RunCheckpoint) {
-        self.writer = plan.writer;
+        self.writer_ladder = plan.writer_ladder;
+        // A checkpoint taken in a ladder's round: no updater is its writer.
+        self.writer = if plan.writer_ladder.is_some() {
+            usize::MAX
+        } else {
+            plan.writer
+        };
         self.replaying = true;
         self.plan = Some(plan);
         crate::io::atomic::hold_outputs(true);
@@ -333,7 +377,12 @@ impl RunLog {
     /// checkpoints named by it never overwrite an earlier point of the run,
     /// also when a script makes a new updater per stage.
     pub fn total_sweeps(&self) -> u64 {
-        self.entries.iter().map(|e| e.sweeps).sum()
+        self.entries.iter().map(|e| e.sweeps).sum::<u64>()
+            + self
+                .ladders
+                .iter()
+                .map(|l| l.rounds * l.sweeps_per_round)
+                .sum::<u64>()
     }
 
     /// A sweep of `mc` completed for real.
@@ -341,6 +390,7 @@ impl RunLog {
         if let Some(k) = self.index_of(mc) {
             self.entries[k].sweeps = sweeps;
             self.last_swept = Some(k);
+            self.last_ladder = None;
         }
     }
 
@@ -384,13 +434,167 @@ impl RunLog {
                 state,
             });
         }
+        let mut ladders = Vec::with_capacity(self.ladders.len());
+        for l in &self.ladders {
+            let (rounds, state) = match (&l.phase, l.handle.upgrade()) {
+                (LadderPhase::Replaying { target, state }, _) => (*target, state.clone()),
+                (_, Some(h)) => {
+                    let st = h.try_borrow().map_err(|_| {
+                        "cannot checkpoint a replica-exchange ladder while it runs".to_string()
+                    })?;
+                    (st.rounds(), Some(st.capture()?))
+                }
+                (_, None) => (l.rounds, None),
+            };
+            ladders.push(LadderRecord {
+                origin: l.origin.clone(),
+                rounds,
+                state,
+            });
+        }
         Ok(RunCheckpoint {
             format: RUN_CHECKPOINT_FORMAT.into(),
             version: RUN_CHECKPOINT_VERSION,
             run: self.identity.clone(),
             writer: w,
             updaters,
+            ladders,
+            writer_ladder: self.last_ladder,
         })
+    }
+}
+
+impl RunLog {
+    fn ladder_index(&self, h: &RexHandle) -> Option<usize> {
+        let p = Rc::as_ptr(&h.0);
+        self.ladders.iter().position(|e| e.handle.as_ptr() == p)
+    }
+
+    /// Log a new ladder; in a resumed run, check it against the
+    /// checkpoint's ladder of the same rank (the state to install now is
+    /// returned when that one had done no rounds).
+    pub fn ladder_created(
+        &mut self,
+        h: &RexHandle,
+        origin: serde_json::Value,
+        sweeps_per_round: u64,
+    ) -> Result<Option<serde_json::Value>, String> {
+        let k = self.ladders.len();
+        let mut entry = LadderEntry {
+            origin,
+            handle: Rc::downgrade(&h.0),
+            rounds: 0,
+            sweeps_per_round,
+            phase: LadderPhase::Live,
+        };
+        let planned = self
+            .plan
+            .as_mut()
+            .and_then(|p| p.ladders.get_mut(k))
+            .map(|r| (r.origin.clone(), r.rounds, r.state.take()));
+        if self.plan.is_some() && planned.is_none() && self.replaying {
+            return Err(format!(
+                "--resume: the script makes replica-exchange ladder {} before the run is back at its checkpoint, which had {}",
+                k + 1,
+                self.plan.as_ref().map_or(0, |p| p.ladders.len())
+            ));
+        }
+        if let Some((was, target, state)) = planned {
+            let mut diffs = Vec::new();
+            crate::io::checkpoint::json_differences("", &was, &entry.origin, &mut diffs);
+            if !diffs.is_empty() {
+                return Err(format!(
+                    "--resume: the script's {} replica-exchange ladder is not the checkpoint's:\n  {}",
+                    ordinal(k + 1),
+                    diffs.join("\n  ")
+                ));
+            }
+            entry.phase = LadderPhase::Replaying { target, state };
+        }
+        self.ladders.push(entry);
+        Ok(self.ladder_reached(k))
+    }
+
+    fn ladder_reached(&mut self, k: usize) -> Option<serde_json::Value> {
+        let e = &mut self.ladders[k];
+        let LadderPhase::Replaying { target, .. } = &e.phase else {
+            return None;
+        };
+        if e.rounds != *target {
+            return None;
+        }
+        let LadderPhase::Replaying { state, .. } =
+            std::mem::replace(&mut e.phase, LadderPhase::Live)
+        else {
+            unreachable!()
+        };
+        if state.is_none() {
+            e.phase = LadderPhase::Finished;
+        }
+        if Some(k) == self.writer_ladder && self.replaying {
+            self.replaying = false;
+            crate::io::atomic::hold_outputs(false);
+        }
+        state
+    }
+
+    /// A call that would run `n` exchange rounds of ladder `h`: how many to
+    /// run for real, and the state to install first (see [`RunLog::advance`]).
+    pub fn ladder_advance(&mut self, h: &RexHandle, n: u64) -> Result<LadderAdvance, String> {
+        let Some(k) = self.ladder_index(h) else {
+            return Ok(LadderAdvance::Run(n));
+        };
+        let e = &mut self.ladders[k];
+        let bad = |what: String| {
+            format!(
+                "--resume: replica-exchange ladder {} does not replay as in the checkpointed run: {what}; \
+                 the script's control flow before the checkpoint must depend only on its constants and sweep counts",
+                k + 1
+            )
+        };
+        match &e.phase {
+            LadderPhase::Live => Ok(LadderAdvance::Run(n)),
+            LadderPhase::Finished if n == 0 => Ok(LadderAdvance::Run(0)),
+            LadderPhase::Finished => Err(bad(format!(
+                "the script runs it past round {}, where the checkpointed run had dropped it",
+                e.rounds
+            ))),
+            LadderPhase::Replaying { target, .. } => {
+                let target = *target;
+                let end = e.rounds + n;
+                if end < target {
+                    e.rounds = end;
+                    return Ok(LadderAdvance::Run(0));
+                }
+                if end > target && Some(k) != self.writer_ladder && self.replaying {
+                    return Err(bad(format!(
+                        "it runs past round {target}, its count at the checkpoint, before the run is back at the checkpoint"
+                    )));
+                }
+                e.rounds = target;
+                let rest = end - target;
+                match self.ladder_reached(k) {
+                    Some(st) => Ok(LadderAdvance::InstallThenRun(st, rest)),
+                    None if rest == 0 => Ok(LadderAdvance::Run(0)),
+                    None => self.ladder_advance(h, rest),
+                }
+            }
+        }
+    }
+
+    /// The round count to report for ladder `h` while it fast-forwards.
+    pub fn ladder_virtual_rounds(&self, h: &RexHandle) -> Option<u64> {
+        let k = self.ladder_index(h)?;
+        matches!(self.ladders[k].phase, LadderPhase::Replaying { .. })
+            .then(|| self.ladders[k].rounds)
+    }
+
+    /// A round of ladder `h` completed for real.
+    pub fn ladder_swept(&mut self, h: &RexHandle, rounds: u64) {
+        if let Some(k) = self.ladder_index(h) {
+            self.ladders[k].rounds = rounds;
+            self.last_ladder = Some(k);
+        }
     }
 }
 
