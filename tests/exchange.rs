@@ -11,8 +11,11 @@
 //! population within 3 standard errors. The errors are honest: blocks are four
 //! mean round trips long, and blocks four times longer must not give a larger
 //! error beyond the noise of the estimate (a blocking plateau), which fails if
-//! the observable remembers longer than a round trip. A third test recomputes
-//! every swap decision from scratch.
+//! the observable remembers longer than a round trip. Two more tests recompute
+//! every swap decision from scratch: on the double well (a temperature and
+//! barrier ladder, energies from the test's own potential) and on a vesicle
+//! with native Hamiltonian rungs (κ, volume target, c0; energies of freshly
+//! built membranes).
 //!
 //! Why the plateau check: with a ladder of barriers 25 … 1.2 and 10 moves
 //! between exchanges, a walker crossed the barrier about once per 80 rounds
@@ -358,4 +361,100 @@ fn swap_decisions_recomputed_from_scratch() {
         .err()
         .unwrap();
     assert!(e.contains("kT = 0"), "{e}");
+}
+
+/// Native Hamiltonian rungs — κ, a volume target and c0 (a rung parameter,
+/// put on the configuration that sits at the rung) — on a 42-node vesicle
+/// with flips: every recorded energy re-evaluated from scratch (a fresh
+/// `Membrane` built from the configuration's positions and rings with the
+/// rung's c0, and `Energy::total` of the rung's terms), every Δ and
+/// decision recomputed, and the acceptance rates counted again. This also
+/// catches cross energies not recomputed (E_i(x_j) taken as E_j(x_j)) and a
+/// c0 that does not follow the rung.
+#[test]
+fn native_hamiltonian_swaps_recomputed_from_scratch() {
+    use flippy::energy::Constraint;
+    use flippy::mesh::{icosphere, icosphere_radius_for_bond};
+    let mesh = icosphere(1, icosphere_radius_for_bond(1, 1.15)).unwrap();
+    let v0 = Membrane::new(mesh.clone()).volume();
+    let kappas = [10.0, 9.0, 8.0, 7.0];
+    let targets = [v0, v0, 0.98 * v0, 0.96 * v0];
+    let c0s = [0.0, 0.05, 0.1, 0.15];
+    let kts = [1.0, 1.0, 1.1, 1.2];
+    let energy = |r: usize| Energy {
+        kappa: Some(kappas[r]),
+        volume: Some(Constraint {
+            k: 20.0,
+            target: targets[r],
+        }),
+        ..Energy::default()
+    };
+    let rungs: Vec<Rung> = (0..4)
+        .map(|r| Rung {
+            kt: kts[r],
+            energy: energy(r),
+            c0: Some(c0s[r]),
+            user: None,
+        })
+        .collect();
+    let starts = (0..4).map(|_| Membrane::new(mesh.clone())).collect();
+    let p = McParams {
+        step: 0.15,
+        seed: 4,
+        ..McParams::default()
+    };
+    let mut ladder = Ladder::new(rungs, starts, &p, 17).unwrap();
+    ladder.record = true;
+    let scratch = |r: usize, m: &Membrane| {
+        let fresh = Membrane::with_c0(m.mesh().clone(), vec![c0s[r]; m.n_nodes()]);
+        energy(r).total(&fresh)
+    };
+    let (mut attempts, mut accepted) = ([0u64; 3], [0u64; 3]);
+    for round in 0..600u64 {
+        ladder.sweep(2).unwrap();
+        // The c0 of the configuration at each rung is the rung's.
+        for r in 0..4 {
+            let m = ladder.membrane_at(r);
+            assert!(
+                m.c0_all().iter().all(|&c| c == c0s[r]),
+                "round {round}: rung {r} has the wrong c0"
+            );
+        }
+        let confs: Vec<Membrane> = (0..4).map(|r| ladder.membrane_at(r).clone()).collect();
+        let before = ladder.swaps.len();
+        ladder.exchange().unwrap();
+        for rec in &ladder.swaps[before..] {
+            let (i, j) = (rec.rung, rec.rung + 1);
+            let e = [
+                scratch(i, &confs[i]),
+                scratch(j, &confs[j]),
+                scratch(i, &confs[j]),
+                scratch(j, &confs[i]),
+            ];
+            for (mine, recorded) in e.iter().zip(rec.energies) {
+                assert!(
+                    (mine - recorded).abs() < 1e-8 * (1.0 + mine.abs()),
+                    "round {round} pair {i}: from scratch {mine}, recorded {recorded}"
+                );
+            }
+            let (bi, bj) = (1.0 / kts[i], 1.0 / kts[j]);
+            assert_eq!(rec.betas, [bi, bj]);
+            let delta = bi * e[2] + bj * e[3] - bi * e[0] - bj * e[1];
+            let accept = delta <= 0.0 || rec.u < (-delta).exp();
+            assert_eq!(accept, rec.accepted, "round {round} pair {i}: Δ = {delta}");
+            attempts[i] += 1;
+            accepted[i] += accept as u64;
+        }
+    }
+    let rates = ladder.pair_acceptance();
+    println!("pair acceptance {rates:.3?}");
+    for i in 0..3 {
+        assert_eq!(ladder.pair_attempts()[i], attempts[i]);
+        assert_eq!(ladder.pair_accepted()[i], accepted[i]);
+        assert!(
+            rates[i] > 0.02 && rates[i] < 0.98,
+            "pair {i}: rate {}",
+            rates[i]
+        );
+    }
 }

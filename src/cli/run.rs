@@ -291,8 +291,12 @@ pub fn run(args: RunArgs) -> i32 {
                         cmd +=
                             &format!(" --out {}", shell_word(&opts.out_dir.display().to_string()));
                     }
+                    let at = match host.ctx.run.borrow().ladder_step() {
+                        Some(r) => format!("exchange round {r}"),
+                        None => format!("sweep {n}"),
+                    };
                     eprintln!(
-                        "stopped at sweep {n}; checkpoint written to {}\nresume with: {cmd}",
+                        "stopped at {at}; checkpoint written to {}\nresume with: {cmd}",
                         path.display()
                     );
                 }

@@ -696,7 +696,9 @@ fn run(rctx: &NativeCallContext, ctx: &Ctx, h: &RexHandle, rounds: INT) -> SResu
     if rounds < 0 {
         return err(format!("rex.run: rounds ({rounds}) must be ≥ 0"));
     }
-    let k = match lift(ctx.run.borrow_mut().ladder_advance(h, rounds as u64))? {
+    // Bound first: the log's borrow must end before the arms read it.
+    let step = ctx.run.borrow_mut().ladder_advance(h, rounds as u64);
+    let k = match lift(step)? {
         LadderAdvance::Run(k) => k,
         LadderAdvance::InstallThenRun(state, k) => {
             lift(h.write()?.install(&state))?;

@@ -589,6 +589,12 @@ impl RunLog {
             .then(|| self.ladders[k].rounds)
     }
 
+    /// When the run's latest step was an exchange round of a ladder: that
+    /// ladder's round count (a checkpoint now is taken at it).
+    pub fn ladder_step(&self) -> Option<u64> {
+        self.last_ladder.map(|k| self.ladders[k].rounds)
+    }
+
     /// A round of ladder `h` completed for real.
     pub fn ladder_swept(&mut self, h: &RexHandle, rounds: u64) {
         if let Some(k) = self.ladder_index(h) {
