@@ -290,13 +290,17 @@ fn hamiltonian_ladder_over_a_script_parameter_matches_quadrature() {
 }
 
 /// The 162-node vesicle (κ = 10, area and volume held near the sphere's by
-/// constraints, so it is at equilibrium from the start) on a ladder close
-/// enough for its ~500 degrees of freedom (ΔkT/kT ≈ 6 %: swaps accepted
-/// about a third of the time).
+/// constraints) on a ladder close enough for its ~500 degrees of freedom
+/// (ΔkT/kT ≈ 6 %: swaps accepted about a third of the time). It is first
+/// equilibrated at kT = 1 (EQUIL sweeps; the icosphere's regular
+/// triangulation relaxes for thousands of sweeps, and a 1000-sweep warm-up
+/// left ⟨E⟩ drifting by 5 kT, which no error bar covers); the ladder and the
+/// plain runs start from copies of that state and warm up WARM rounds.
 fn vesicle(ladder_kts: &str, opts: &str, rounds: u64, plain: bool) -> String {
     format!(
         r#"
 const ROUNDS = {rounds};
+const EQUIL = {equil};
 const WARM = 100;
 const EVERY = 10;
 let mesh = icosphere(4, icosphere_radius(4, 1.0));
@@ -304,6 +308,7 @@ let A0 = mesh.area;
 let V0 = mesh.volume;
 let e = helfrich(#{{ kappa: 10.0 }}) + area_constraint(#{{ k: 100.0, target: A0 }}) + volume_constraint(#{{ k: 30.0, target: V0 }});
 let mc = metropolis(mesh, e, #{{ l_min: 1.0, l_max: 1.7, step: 0.15, seed: 21 }});
+mc.sweep(EQUIL);
 let kts = [{ladder_kts}];
 let rex = replica_exchange(mc, #{{ ladder: #{{ kT: kts }}, exchange_every: EVERY, {opts} }});
 rex.run(WARM);
@@ -311,43 +316,41 @@ rex.run(ROUNDS);
 rex.write("rex");
 if {plain} {{
     for k in 0..kts.len() {{
-        let m = icosphere(4, icosphere_radius(4, 1.0));
-        let p = metropolis(m, e, #{{ l_min: 1.0, l_max: 1.7, step: 0.15, seed: 100 + k, kT: kts[k] }});
+        let p = metropolis(mesh.copy(), e, #{{ l_min: 1.0, l_max: 1.7, step: 0.15, seed: 100 + k, kT: kts[k] }});
         p.sweep(WARM * EVERY);
         let es = [];
         for i in 0..ROUNDS {{ p.sweep(EVERY); es.push(p.energy); }}
         save_csv(`plain_${{k}}.csv`, ["energy"], es.map(|x| [x]));
     }}
 }}
-"#
+"#,
+        equil = if plain { 6000 } else { 100 }
     )
+}
+
+/// ⟨E⟩ and Var E (the blocked mean of (E − Ē)²), each with its blocked error.
+fn moments(x: &[f64]) -> (f64, f64, f64, f64) {
+    let (m, se) = blocked_mean(x);
+    let sq: Vec<f64> = x.iter().map(|v| (v - m) * (v - m)).collect();
+    let (v, sv) = blocked_mean(&sq);
+    (m, se, v, sv)
 }
 
 /// Each rung of a temperature ladder on the 162-node vesicle samples the
 /// same ⟨E⟩ and Var E as an independent plain run at its kT, within 3.5
-/// combined blocked standard errors (Var E as the blocked mean of
-/// (E − Ē)²). Samples every 10 sweeps, 1200 per rung after 100 warm-up.
+/// combined blocked standard errors. Samples every 10 sweeps, 2000 per rung
+/// after the warm-up (about 15 s of CPU).
 #[test]
 fn vesicle_rungs_agree_with_plain_runs() {
     let d = tmp("vesicle");
     let kts = [1.0, 1.06, 1.12];
-    let s = write_script(
-        &d,
-        "v.rhai",
-        &vesicle("1.0, 1.06, 1.12", "threads: 2", 1200, true),
-    );
+    let s = write_script(&d, "v.rhai", &vesicle("1.0, 1.06, 1.12", "threads: 2", 2000, true));
     let out = d.join("o");
     run_ok(&s, &out, &[]);
     for (r, kt) in kts.iter().enumerate() {
         let a = column(&out.join(format!("rex/rung_{r}.csv")), "energy");
         let a = &a[100..];
         let b = column(&out.join(format!("plain_{r}.csv")), "energy");
-        let moments = |x: &[f64]| {
-            let (m, se) = blocked_mean(x);
-            let sq: Vec<f64> = x.iter().map(|v| (v - m) * (v - m)).collect();
-            let (v, sv) = blocked_mean(&sq);
-            (m, se, v, sv)
-        };
         let (ma, sa, va, sva) = moments(a);
         let (mb, sb, vb, svb) = moments(&b);
         let zm = (ma - mb) / (sa * sa + sb * sb).sqrt();
@@ -356,16 +359,64 @@ fn vesicle_rungs_agree_with_plain_runs() {
             "kT {kt}: ⟨E⟩ {ma:.3} ± {sa:.3} (ladder) vs {mb:.3} ± {sb:.3} (plain), {zm:+.2} σ; Var E {va:.2} ± {sva:.2} vs {vb:.2} ± {svb:.2}, {zv:+.2} σ"
         );
         assert!(zm.abs() < 3.5, "kT {kt}: ⟨E⟩ {ma} ± {sa} vs {mb} ± {sb}");
-        assert!(
-            zv.abs() < 3.5,
-            "kT {kt}: Var E {va} ± {sva} vs {vb} ± {svb}"
-        );
-        // Errors small enough to mean something: 3 % of ⟨E⟩, 25 % of Var E.
-        assert!(
-            sa < 0.03 * ma.abs() && sva < 0.25 * va,
-            "kT {kt}: errors {sa}, {sva}"
+        assert!(zv.abs() < 3.5, "kT {kt}: Var E {va} ± {sva} vs {vb} ± {svb}");
+        // Errors small enough to mean something: 1 % of ⟨E⟩, 25 % of Var E.
+        assert!(sa < 0.01 * ma.abs() && sva < 0.25 * va, "kT {kt}: errors {sa}, {sva}");
+    }
+}
+
+/// The long version (`cargo test --release --test replica_exchange --
+/// --ignored`, a few minutes): the whole energy distribution of every rung
+/// against the plain run's, χ² over 12 bins with each bin's error blocked
+/// (the bins' indicator series are correlated), χ²/bins < 2; writes
+/// `target/rex_vesicle_histograms.svg` (both histograms per rung).
+#[test]
+#[ignore]
+fn vesicle_rung_distributions_agree_with_plain_runs_chi2() {
+    let d = tmp("vesicle-chi2");
+    let kts = [1.0, 1.06, 1.12];
+    let s = write_script(&d, "v.rhai", &vesicle("1.0, 1.06, 1.12", "threads: 2", 20000, true));
+    let out = d.join("o");
+    run_ok(&s, &out, &[]);
+    let mut series = Vec::new();
+    for (r, kt) in kts.iter().enumerate() {
+        let a = column(&out.join(format!("rex/rung_{r}.csv")), "energy");
+        let a = a[100..].to_vec();
+        let b = column(&out.join(format!("plain_{r}.csv")), "energy");
+        let (m, _, v, _) = moments(&b);
+        let sd = v.sqrt();
+        let edges: Vec<f64> = (0..=12).map(|k| m - 3.0 * sd + k as f64 * sd / 2.0).collect();
+        let mut chi2 = 0.0;
+        let (mut ha, mut hb) = (Vec::new(), Vec::new());
+        for k in 0..12 {
+            let ind = |x: &[f64]| -> Vec<f64> {
+                x.iter()
+                    .map(|&e| f64::from(u8::from(e >= edges[k] && e < edges[k + 1])))
+                    .collect()
+            };
+            let (pa, ea) = blocked_mean(&ind(&a));
+            let (pb, eb) = blocked_mean(&ind(&b));
+            if ea > 0.0 || eb > 0.0 {
+                chi2 += (pa - pb).powi(2) / (ea * ea + eb * eb);
+            }
+            ha.push(pa);
+            hb.push(pb);
+        }
+        println!("kT {kt}: χ² = {chi2:.1} over 12 bins\n  ladder {ha:.4?}\n  plain  {hb:.4?}");
+        assert!(chi2 / 12.0 < 2.0, "kT {kt}: χ²/12 = {}", chi2 / 12.0);
+        let centres: Vec<f64> = (0..12).map(|k| (edges[k] + edges[k + 1]) / 2.0).collect();
+        series.push((format!("kT {kt}"), centres, ha, hb));
+    }
+    // The figure: one panel per rung, ladder and plain histograms.
+    let mut src = String::new();
+    for (k, (name, x, ha, hb)) in series.iter().enumerate() {
+        src += &format!(
+            "plot_series(\"h{k}.svg\", #{{ x: {x:?}, series: #{{ \"ladder\": {ha:?}, \"plain\": {hb:?} }}, x_label: \"E\", title: \"{name}: P(E) per bin\", layout: \"shared\" }});\n"
         );
     }
+    let fig = write_script(&d, "fig.rhai", &src);
+    let target = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/rex_vesicle_histograms");
+    run_ok(&fig, &target, &[]);
 }
 
 const OUTPUTS: [&str; 7] = [
@@ -436,9 +487,10 @@ fn resume_from_a_periodic_checkpoint_is_bit_identical() {
             "ck_{sweep}.json",
         ],
     );
-    // 200 ladder sweeps = 20 rounds of 10 sweeps of 3 walkers.
-    let ck = a.join("ck_600.json");
-    assert!(ck.exists(), "no ck_600.json in {}", a.display());
+    // 100 sweeps of the template, then 200 ladder sweeps = 20 rounds of 10
+    // sweeps of 3 walkers.
+    let ck = a.join("ck_700.json");
+    assert!(ck.exists(), "no ck_700.json in {}", a.display());
     let b = d.join("b");
     run_ok(&s, &b, &["--resume", ck.to_str().unwrap()]);
     same_files(&a, &b, &OUTPUTS);

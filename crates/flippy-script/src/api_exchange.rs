@@ -20,12 +20,12 @@ use super::handles::{McHandle, MeshHandle, UserSpec};
 use super::replay::LadderAdvance;
 use super::user::InterpretedEnergy;
 use super::{in_updater, lower, take_stop, Ctx, Stopped};
-use crate::analysis::reweight::Mbar;
-use crate::energy::Energy;
-use crate::exchange::{Ladder, LadderState, Rung, RungUsers, Walker};
-use crate::geometry::Membrane;
-use crate::io::checkpoint::Checkpoint;
-use crate::mc::{McParams, Updater, UserRef};
+use flippy_analysis::reweight::Mbar;
+use flippy_core::energy::Energy;
+use flippy_core::exchange::{Ladder, LadderState, Rung, RungUsers, Walker};
+use flippy_core::geometry::Membrane;
+use flippy_io::checkpoint::Checkpoint;
+use flippy_core::mc::{McParams, Updater, UserRef};
 use rhai::{Dynamic, Engine, FnPtr, Map, NativeCallContext, Position, INT};
 use std::cell::RefCell;
 use std::fmt::Write as _;
@@ -863,7 +863,7 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             for (name, text) in files {
                 let rel = format!("{}/{name}", dir.trim_end_matches('/'));
                 let path = c.write_path("rex.write", &rel)?;
-                crate::io::atomic::write_atomic(&path, text.as_bytes())
+                flippy_io::atomic::write_atomic(&path, text.as_bytes())
                     .or_else(|e| err(format!("rex.write: cannot write {}: {e}", path.display())))?;
             }
             Ok(())

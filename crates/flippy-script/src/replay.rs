@@ -22,7 +22,7 @@
 
 use super::api_exchange::{RexHandle, RexState};
 use super::handles::{McHandle, McState};
-use crate::io::checkpoint::{
+use flippy_io::checkpoint::{
     Checkpoint, LadderRecord, ParamChange, RunCheckpoint, RunIdentity, UpdaterOrigin,
     UpdaterRecord, RUN_CHECKPOINT_FORMAT, RUN_CHECKPOINT_VERSION,
 };
@@ -150,7 +150,7 @@ impl RunLog {
         };
         self.replaying = true;
         self.plan = Some(plan);
-        crate::io::atomic::hold_outputs(true);
+        flippy_io::atomic::hold_outputs(true);
     }
 
     /// Whether a resumed run has not yet reached its checkpoint (prints and
@@ -245,7 +245,7 @@ impl RunLog {
         }
         if k == self.writer && self.replaying {
             self.replaying = false;
-            crate::io::atomic::hold_outputs(false);
+            flippy_io::atomic::hold_outputs(false);
         }
         state
     }
@@ -501,7 +501,7 @@ impl RunLog {
         }
         if let Some((was, target, state)) = planned {
             let mut diffs = Vec::new();
-            crate::io::checkpoint::json_differences("", &was, &entry.origin, &mut diffs);
+            flippy_io::checkpoint::json_differences("", &was, &entry.origin, &mut diffs);
             if !diffs.is_empty() {
                 return Err(format!(
                     "--resume: the script's {} replica-exchange ladder is not the checkpoint's:\n  {}",
@@ -533,7 +533,7 @@ impl RunLog {
         }
         if Some(k) == self.writer_ladder && self.replaying {
             self.replaying = false;
-            crate::io::atomic::hold_outputs(false);
+            flippy_io::atomic::hold_outputs(false);
         }
         state
     }
@@ -609,7 +609,7 @@ impl Drop for RunLog {
         // A run that ends (or fails) while replaying must not leave this
         // thread's writes held for whatever runs next on it.
         if self.replaying {
-            crate::io::atomic::hold_outputs(false);
+            flippy_io::atomic::hold_outputs(false);
         }
     }
 }
