@@ -11,8 +11,9 @@
 // reweights the rungs' samples to temperatures in between.
 //
 // Outputs: rex/ (per-rung samples, swap acceptance, walker histories, round
-// trips), replica_exchange.png / .svg (populations against the quadrature,
-// and z at kT = 1 for both chains), populations.csv. Runs in about 10 s;
+// trips), replica_exchange.png (populations against the quadrature),
+// replica_exchange_traces.png (z at kT = 1 for both chains), populations.csv.
+// Runs in about 20 s of CPU;
 // ROUNDS sets the length (tests/scripts_smoke.rs shortens it).
 const ROUNDS = 40000;
 const EVERY = 10;
@@ -104,14 +105,14 @@ let zs = rex.samples(0, "z");
 for i in 0..zs.len() { if i % 10 == 0 { z_rex.push(zs[i]); } }
 let t = [];
 for i in 0..z_rex.len() { t.push(i * 10 * EVERY); }
-plot_series("replica_exchange_populations.svg", #{
+plot_series("replica_exchange.png", #{
     x: kts,
     series: #{ "exact (quadrature)": exact, "replica exchange": exchange, "plain Metropolis": plain },
     x_label: "kT",
     title: "P(z > 0), upper well: exchange recovers the exact populations",
     layout: "shared",
 });
-plot_series("replica_exchange_traces.svg", #{
+plot_series("replica_exchange_traces.png", #{
     x: t,
     series: #{ "z at kT = 1, replica exchange": z_rex, "z at kT = 1, plain Metropolis": plain_z },
     x_label: "sweeps",

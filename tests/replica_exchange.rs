@@ -289,13 +289,15 @@ fn hamiltonian_ladder_over_a_script_parameter_matches_quadrature() {
     assert!(err.contains("needs a temperature ladder"), "{err}");
 }
 
-/// The 162-node vesicle (κ = 10, area and volume held near the sphere's by
-/// constraints) on a ladder close enough for its ~500 degrees of freedom
-/// (ΔkT/kT ≈ 6 %: swaps accepted about a third of the time). It is first
-/// equilibrated at kT = 1 (EQUIL sweeps; the icosphere's regular
-/// triangulation relaxes for thousands of sweeps, and a 1000-sweep warm-up
-/// left ⟨E⟩ drifting by 5 kT, which no error bar covers); the ladder and the
-/// plain runs start from copies of that state and warm up WARM rounds.
+/// The 162-node vesicle (bending only, κ = 10) on a ladder close enough for
+/// its ~500 degrees of freedom (ΔkT/kT ≈ 6 %). It is first equilibrated at
+/// kT = 1 (EQUIL sweeps); the ladder and the plain runs start from copies of
+/// that state and warm up WARM rounds. Why no area or volume constraint:
+/// with soft ones (k_A = 100, k_V = 30) E kept 15 % of its variance
+/// correlated over 2000 sweeps (a slow volume–area mode), the halves of a
+/// 80 000-sweep plain run differed by 7 kT, and 20 000-sweep runs disagreed
+/// by 3–4 "blocked σ" in both directions: the blocks were shorter than the
+/// correlation. Bending alone decorrelates within 200 sweeps.
 fn vesicle(ladder_kts: &str, opts: &str, rounds: u64, plain: bool) -> String {
     format!(
         r#"
@@ -304,9 +306,7 @@ const EQUIL = {equil};
 const WARM = 100;
 const EVERY = 10;
 let mesh = icosphere(4, icosphere_radius(4, 1.0));
-let A0 = mesh.area;
-let V0 = mesh.volume;
-let e = helfrich(#{{ kappa: 10.0 }}) + area_constraint(#{{ k: 100.0, target: A0 }}) + volume_constraint(#{{ k: 30.0, target: V0 }});
+let e = helfrich(#{{ kappa: 10.0 }});
 let mc = metropolis(mesh, e, #{{ l_min: 1.0, l_max: 1.7, step: 0.15, seed: 21 }});
 mc.sweep(EQUIL);
 let kts = [{ladder_kts}];
@@ -344,7 +344,11 @@ fn moments(x: &[f64]) -> (f64, f64, f64, f64) {
 fn vesicle_rungs_agree_with_plain_runs() {
     let d = tmp("vesicle");
     let kts = [1.0, 1.06, 1.12];
-    let s = write_script(&d, "v.rhai", &vesicle("1.0, 1.06, 1.12", "threads: 2", 2000, true));
+    let s = write_script(
+        &d,
+        "v.rhai",
+        &vesicle("1.0, 1.06, 1.12", "threads: 2", 2000, true),
+    );
     let out = d.join("o");
     run_ok(&s, &out, &[]);
     for (r, kt) in kts.iter().enumerate() {
@@ -359,9 +363,15 @@ fn vesicle_rungs_agree_with_plain_runs() {
             "kT {kt}: ⟨E⟩ {ma:.3} ± {sa:.3} (ladder) vs {mb:.3} ± {sb:.3} (plain), {zm:+.2} σ; Var E {va:.2} ± {sva:.2} vs {vb:.2} ± {svb:.2}, {zv:+.2} σ"
         );
         assert!(zm.abs() < 3.5, "kT {kt}: ⟨E⟩ {ma} ± {sa} vs {mb} ± {sb}");
-        assert!(zv.abs() < 3.5, "kT {kt}: Var E {va} ± {sva} vs {vb} ± {svb}");
+        assert!(
+            zv.abs() < 3.5,
+            "kT {kt}: Var E {va} ± {sva} vs {vb} ± {svb}"
+        );
         // Errors small enough to mean something: 1 % of ⟨E⟩, 25 % of Var E.
-        assert!(sa < 0.01 * ma.abs() && sva < 0.25 * va, "kT {kt}: errors {sa}, {sva}");
+        assert!(
+            sa < 0.01 * ma.abs() && sva < 0.25 * va,
+            "kT {kt}: errors {sa}, {sva}"
+        );
     }
 }
 
@@ -375,7 +385,11 @@ fn vesicle_rungs_agree_with_plain_runs() {
 fn vesicle_rung_distributions_agree_with_plain_runs_chi2() {
     let d = tmp("vesicle-chi2");
     let kts = [1.0, 1.06, 1.12];
-    let s = write_script(&d, "v.rhai", &vesicle("1.0, 1.06, 1.12", "threads: 2", 20000, true));
+    let s = write_script(
+        &d,
+        "v.rhai",
+        &vesicle("1.0, 1.06, 1.12", "threads: 2", 20000, true),
+    );
     let out = d.join("o");
     run_ok(&s, &out, &[]);
     let mut series = Vec::new();
@@ -385,7 +399,9 @@ fn vesicle_rung_distributions_agree_with_plain_runs_chi2() {
         let b = column(&out.join(format!("plain_{r}.csv")), "energy");
         let (m, _, v, _) = moments(&b);
         let sd = v.sqrt();
-        let edges: Vec<f64> = (0..=12).map(|k| m - 3.0 * sd + k as f64 * sd / 2.0).collect();
+        let edges: Vec<f64> = (0..=12)
+            .map(|k| m - 3.0 * sd + k as f64 * sd / 2.0)
+            .collect();
         let mut chi2 = 0.0;
         let (mut ha, mut hb) = (Vec::new(), Vec::new());
         for k in 0..12 {
