@@ -413,10 +413,10 @@ fn native_hamiltonian_swaps_recomputed_from_scratch() {
     for round in 0..600u64 {
         ladder.sweep(2).unwrap();
         // The c0 of the configuration at each rung is the rung's.
-        for r in 0..4 {
+        for (r, &c0) in c0s.iter().enumerate() {
             let m = ladder.membrane_at(r);
             assert!(
-                m.c0_all().iter().all(|&c| c == c0s[r]),
+                m.c0_all().iter().all(|&c| c == c0),
                 "round {round}: rung {r} has the wrong c0"
             );
         }
