@@ -282,7 +282,7 @@ impl RexState {
             serde_json::from_value(get("walkers")?).map_err(|e| bad(e.to_string()))?;
         let mut walkers = Vec::with_capacity(cks.len());
         for ck in cks {
-            let m = ck.membrane().map_err(bad)?;
+            let m = ck.membrane().map_err(|e| bad(e.to_string()))?;
             let mut u =
                 Updater::new(&m, ck.energy.clone(), ck.updater.params.clone()).map_err(bad)?;
             u.restore(&m, ck.updater.clone()).map_err(bad)?;

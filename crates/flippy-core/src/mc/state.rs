@@ -32,6 +32,14 @@ pub struct UpdaterState {
     /// existed, then recomputed from the checkpointed positions.
     #[serde(default)]
     pub layout: Vec<u32>,
+    /// Domains of the parallel move sweep (0: serial; absent in older
+    /// checkpoints and in serial ones).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub domains: usize,
+}
+
+fn is_zero(d: &usize) -> bool {
+    *d == 0
 }
 
 impl Updater {
@@ -51,6 +59,7 @@ impl Updater {
             sweeps: self.sweeps,
             edges_stale: self.edges_stale,
             layout: self.layout.clone(),
+            domains: self.domains(),
         }
     }
 
@@ -92,6 +101,7 @@ impl Updater {
                 m.n_nodes()
             ));
         }
+        self.set_domains(m, s.domains)?;
         self.synced = m.generation();
         Ok(())
     }

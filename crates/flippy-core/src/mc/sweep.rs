@@ -26,6 +26,9 @@ impl Updater {
 
     /// [`Updater::move_sweep`] with a borrowed user energy.
     pub fn move_sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
+        if self.parallel.is_some() {
+            return self.parallel_move_sweep(m, u);
+        }
         self.sync(m);
         self.shuffle_order(|i| !m.mesh().is_frame(i as usize));
         self.visit_order(m, |s, m, i| {
@@ -91,7 +94,7 @@ impl Updater {
 
     /// The end of a sweep: the global quantities re-summed, the membrane's
     /// state marked as the one the caches describe.
-    fn end_sweep(&mut self, m: &mut Membrane, u: &UserRef) {
+    pub(super) fn end_sweep(&mut self, m: &mut Membrane, u: &UserRef) {
         self.resum(m, u);
         self.synced = m.generation();
     }
