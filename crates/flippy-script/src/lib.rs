@@ -16,6 +16,7 @@ pub mod api_mc_export {
     pub use super::api_mc::{capture_state, write_checkpoint, write_run_checkpoint};
 }
 mod api_energy;
+pub mod api_exchange;
 mod api_io;
 mod api_mc;
 mod api_mesh;
@@ -402,6 +403,7 @@ impl ScriptHost {
         api_terms::register(&mut engine);
         api_report::register(&mut engine, &ctx);
         api_species::register(&mut engine, &ctx);
+        api_exchange::register(&mut engine, &ctx);
         ScriptHost { engine, ctx }
     }
 
