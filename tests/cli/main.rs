@@ -15,5 +15,6 @@ mod ensemble_errors;
 mod ensemble_mpi;
 mod particles;
 mod readers;
+mod replica_exchange;
 mod resume;
 mod sandbox;

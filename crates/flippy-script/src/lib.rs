@@ -16,11 +16,13 @@ pub mod api_mc_export {
     pub use super::api_mc::{capture_state, write_checkpoint, write_run_checkpoint};
 }
 mod api_energy;
+pub mod api_exchange;
 mod api_io;
 mod api_mc;
 mod api_mesh;
 mod api_misc;
 mod api_report;
+mod api_species;
 mod api_terms;
 mod api_vtu;
 pub mod convert;
@@ -400,6 +402,8 @@ impl ScriptHost {
         api_spectrum::register(&mut engine);
         api_terms::register(&mut engine);
         api_report::register(&mut engine, &ctx);
+        api_species::register(&mut engine, &ctx);
+        api_exchange::register(&mut engine, &ctx);
         ScriptHost { engine, ctx }
     }
 

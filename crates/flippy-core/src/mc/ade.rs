@@ -21,6 +21,15 @@ pub(super) struct AdeTrack {
 }
 
 impl AdeTrack {
+    /// The membrane's generation moved from `old` to `new` without a change
+    /// of geometry (a species swap's new c0): a running M current at `old`
+    /// is still current.
+    pub(super) fn carry(&mut self, old: u64, new: u64) {
+        if self.token == Some(old) {
+            self.token = Some(new);
+        }
+    }
+
     /// The running M for `m` in fixed point, brought up to date from
     /// scratch if the membrane changed behind the updater's back (for the
     /// parallel sweep, which adds the ΔM of the moves it accepts).

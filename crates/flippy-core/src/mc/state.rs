@@ -4,7 +4,7 @@
 //! `sync`), and its serializable state for checkpoints ([`UpdaterState`],
 //! [`Updater::state`], [`Updater::restore`]).
 
-use super::{barostat, layout, strict, McParams, Stats, Updater};
+use super::{barostat, layout, strict, McParams, SpeciesMoves, Stats, Updater};
 use crate::geometry::Membrane;
 use crate::mesh::Mesh;
 use crate::spatial::CellList;
@@ -32,6 +32,9 @@ pub struct UpdaterState {
     /// existed, then recomputed from the checkpointed positions.
     #[serde(default)]
     pub layout: Vec<u32>,
+    /// Species moves per sweep (absent: none).
+    #[serde(default, skip_serializing_if = "SpeciesMoves::is_none")]
+    pub species_moves: SpeciesMoves,
     /// Domains of the parallel move sweep (0: serial; absent in older
     /// checkpoints and in serial ones).
     #[serde(default, skip_serializing_if = "is_zero")]
@@ -59,6 +62,7 @@ impl Updater {
             sweeps: self.sweeps,
             edges_stale: self.edges_stale,
             layout: self.layout.clone(),
+            species_moves: self.species_moves,
             domains: self.domains(),
         }
     }
@@ -71,6 +75,7 @@ impl Updater {
             self.strict.reset(m.mesh());
         }
         barostat::check_scene(m, &s.params)?;
+        self.set_species_moves(s.species_moves)?;
         self.params = s.params;
         self.rng = s.rng;
         self.stats = s.stats;

@@ -153,10 +153,20 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             if let Some(e) = c.resume_error.borrow().clone() {
                 return err(e);
             }
+            let moves = create::parse_species_moves(&params)?;
             let parallel = parse_parallel(&params)?;
             let params = parse_params(&c, params)?;
+            // Per-species c0 becomes the nodes' c0 before the updater reads it.
+            if let Some(s) = &energy.native.species {
+                s.apply_c0(&mut *mesh.write()?);
+            }
             let mut st = new_state(&rctx, &c, &mesh, &energy, params)?;
             set_parallel(&mut st, &energy, parallel)?;
+            lift(
+                st.updater
+                    .set_species_moves(moves)
+                    .map_err(|e| format!("metropolis: {e}")),
+            )?;
             register_state(&c, st)
         },
     );
@@ -402,6 +412,9 @@ pub fn register(engine: &mut Engine, ctx: &Rc<Ctx>) {
             Dynamic::from_map(kind_map(&s.particles)),
         );
         m.insert("boxes".into(), Dynamic::from_map(kind_map(&s.boxes)));
+        if !s.species.is_empty() {
+            m.insert("species".into(), Dynamic::from_map(kind_map(&s.species)));
+        }
         Ok(m)
     });
     engine.register_fn("reset_stats", |mc: &mut McHandle| -> SResult<()> {

@@ -112,6 +112,16 @@ impl MovePreview {
                 .map(|u| (u.node as usize, u.geom.area)),
         )
     }
+
+    /// New Helfrich terms ½A|K − c0 n̂|² of the touched nodes, in the order
+    /// of [`MovePreview::touched`] (what per-species κ weighs).
+    pub fn helfrichs(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        std::iter::once((self.node, self.own_geom.helf)).chain(
+            self.ring[..self.n_ring]
+                .iter()
+                .map(|u| (u.node as usize, u.geom.helf)),
+        )
+    }
 }
 
 impl Membrane {
