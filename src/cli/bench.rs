@@ -163,7 +163,7 @@ pub fn run_demo_script(
     host.engine.register_fn(
         "__bench_demo",
         move |ctx: NativeCallContext, f: FnPtr, n: INT, s: INT, seed: INT, interp: bool| {
-            let scene = demo_scene(n as usize, seed as u64);
+            let scene = demo_scene(n as usize, seed as u64).map_err(String::from);
             let r = scene.and_then(
                 |DemoScene {
                      mut membrane,

@@ -8,8 +8,25 @@
 use flippy_core::energy::{Constraint, Energy};
 use flippy_core::geometry::Membrane;
 use flippy_core::mc::{BondRule, FlipMode, McParams, MoveShape};
-use flippy_core::mesh::{icosphere, icosphere_radius_for_bond, Vec3};
+use flippy_core::mesh::{icosphere, icosphere_radius_for_bond, MeshError, Vec3};
 use std::f64::consts::PI;
+
+/// Why the demo scene could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DemoError {
+    /// The icosphere could not be built at the requested resolution (the mesh's own message).
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+}
+
+/// The CLI's bench commands still carry messages as `String`; this lets `?` cross that
+/// edge with the message unchanged.
+impl From<DemoError> for String {
+    fn from(e: DemoError) -> String {
+        e.to_string()
+    }
+}
 
 /// The paper's biconcave demo scene: membrane, energy and updater parameters.
 pub struct DemoScene {
@@ -25,9 +42,9 @@ pub struct DemoScene {
 
 /// The demo's starting membrane: the icosphere at `n_triang` whose shortest
 /// bond is `l_min`, squashed along z by 0.8; and the sphere's radius R.
-pub fn demo_membrane(n_triang: usize, l_min: f64) -> Result<(Membrane, f64), String> {
+pub fn demo_membrane(n_triang: usize, l_min: f64) -> Result<(Membrane, f64), DemoError> {
     let r = icosphere_radius_for_bond(n_triang, l_min);
-    let mut membrane = Membrane::new(icosphere(n_triang, r).map_err(|e| e.to_string())?);
+    let mut membrane = Membrane::new(icosphere(n_triang, r)?);
     membrane.scale(Vec3::new(1.0, 1.0, 0.8));
     Ok((membrane, r))
 }
@@ -50,7 +67,7 @@ pub fn demo_energy(r: f64) -> Energy {
 }
 
 /// Build the demo scene at `n_triang` with the paper's exact parameters.
-pub fn demo_scene(n_triang: usize, seed: u64) -> Result<DemoScene, String> {
+pub fn demo_scene(n_triang: usize, seed: u64) -> Result<DemoScene, DemoError> {
     let l_min = 2.0;
     let (membrane, r) = demo_membrane(n_triang, l_min)?;
     let params = McParams {
