@@ -22,6 +22,8 @@ mod ade;
 mod barostat;
 mod flip;
 pub mod layout;
+#[cfg(test)]
+mod local_delta_tests;
 mod metropolis;
 mod node_move;
 mod parallel;
