@@ -376,4 +376,31 @@ mod tests {
             caches_stay_bit_identical(periodic_patch(8, 8, 1.0).unwrap(), 0.6, spontaneous);
         }
     }
+
+    #[test]
+    fn moving_a_rim_node_keeps_the_caches() {
+        // The updater never moves a frame (rim) node, but `set_position`
+        // (a script's `mesh.set_position`) may. Then the moved node can be
+        // the first or the last neighbour of a rim neighbour's open fan,
+        // which has no slot before or after it: the only moves that reach
+        // that branch of `neighbour_after_move`.
+        for spontaneous in [false, true] {
+            let mesh = planar_patch(6, 6, 1.0).unwrap();
+            let c0 = (0..mesh.n_nodes())
+                .map(|i| if spontaneous && i % 2 == 0 { 0.3 } else { 0.0 })
+                .collect();
+            let mut m = Membrane::with_c0(mesh, c0);
+            let mut rim = 0;
+            for i in 0..m.n_nodes() {
+                if m.mesh().ring_closed(i) {
+                    continue;
+                }
+                rim += 1;
+                let p = m.mesh().position(i) + Vec3::new(0.05, -0.04, 0.2);
+                m.set_position(i, p);
+                assert!(m.caches_match_scratch(), "rim node {i}");
+            }
+            assert_eq!(rim, 20);
+        }
+    }
 }
