@@ -21,6 +21,7 @@ const SHORT: &[(&str, &str)] = &[
     ("NX", "12"),
     ("NY", "12"),
     ("N", "16"),
+    ("ROUNDS", "200"),
 ];
 
 fn files(dir: &str) -> Vec<PathBuf> {

@@ -123,7 +123,7 @@ impl Updater {
             1.0
         };
         // Position-only terms of the flip (line tension), the same in every path.
-        let mut de_local = self.energy.flip_position_delta(m.mesh(), &t);
+        let mut de_local = self.energy.flip_position_delta_m(m, &t);
         if self.energy.ade.is_some() {
             de_local += self.ade_delta(m, |mesh| mean_curvature::flip_delta_fixed(mesh, &t));
         }
@@ -150,6 +150,7 @@ impl Updater {
                 .energy
                 .delta_global(m.totals(), &self.flip_preview.delta)
                 + self.energy.adhesion_flip_delta(m, &self.flip_preview)
+                + self.energy.species_flip_delta(m, &self.flip_preview)
                 + de_local;
             if !self.metropolis(de, hastings) {
                 return Ok((Outcome::Metropolis, None));
@@ -165,7 +166,8 @@ impl Updater {
         self.touched.clear();
         self.touched.extend([t.i, t.j, t.k, t.l]);
         let before = self.local_energy(m, i, u)?;
-        let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched);
+        let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched)
+            + self.energy.species_bending_of_nodes(m, &self.touched);
         // Decided on the unflipped mesh, reported after the Metropolis test
         // as on the other paths.
         let clear = !self.params.strict_self_avoidance || self.strict_flip_clear(m, t);
@@ -173,7 +175,9 @@ impl Updater {
         let old_totals = *m.totals();
         m.apply_flip(t, &mut undo);
         let mut de = self.energy.delta_global(&old_totals, &undo.delta)
-            + (self.energy.adhesion_of_nodes(m, &self.touched) - adhesion_before)
+            + (self.energy.adhesion_of_nodes(m, &self.touched)
+                + self.energy.species_bending_of_nodes(m, &self.touched)
+                - adhesion_before)
             + de_local;
         match self.local_energy(m, i, u) {
             Ok(a) => de += a - before,

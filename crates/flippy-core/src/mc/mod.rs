@@ -33,12 +33,14 @@ pub mod relax;
 mod state;
 mod stats;
 mod strict;
+mod swap;
 mod sweep;
 
 pub use params::{BondRule, FlipMode, McParams, MoveShape};
 pub use relax::{relax, RelaxOptions, RelaxReport};
 pub use state::UpdaterState;
 pub use stats::{KindStats, Stats};
+pub use swap::SpeciesMoves;
 
 use crate::energy::Energy;
 use crate::geometry::{FlipPreview, Membrane, MovePreview, MoveUndo};
@@ -72,8 +74,11 @@ pub type UserRef<'a> = Option<&'a mut dyn UserEnergy>;
 pub struct Updater {
     /// Native energy terms.
     pub energy: Energy,
-    /// Optional user-written energy term, added to the native terms.
-    pub user: Option<Box<dyn UserEnergy>>,
+    /// Optional user-written energy term, added to the native terms. `Send`
+    /// so that an updater can sweep on another thread (replica exchange):
+    /// native and lowered energies are; the Rhai interpreter's adapter is
+    /// lent per call instead ([`UserRef`]) and never stored here.
+    pub user: Option<Box<dyn UserEnergy + Send>>,
     params: McParams,
     rng: Xoshiro256PlusPlus,
     cells: Option<CellList>,
@@ -96,6 +101,8 @@ pub struct Updater {
     minimal_geometry: bool,
     strict: strict::Strict,
     ade: ade::AdeTrack,
+    /// Species moves per sweep ([`swap`]).
+    species_moves: SpeciesMoves,
     /// The parallel move sweep's state (`domains` ≥ 2, see [`parallel`]).
     parallel: Option<Box<parallel::Parallel>>,
 }
@@ -152,6 +159,7 @@ impl Updater {
             minimal_geometry: true,
             strict: strict::Strict::default(),
             ade: ade::AdeTrack::default(),
+            species_moves: SpeciesMoves::default(),
             parallel: None,
         };
         u.sync(m);

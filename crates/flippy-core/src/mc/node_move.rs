@@ -4,7 +4,6 @@
 //! move applied for a user term — then commit or revert.
 
 use super::{MoveShape, Outcome, Updater, UserRef};
-use crate::energy::local_bending;
 use crate::geometry::{mean_curvature, Membrane};
 use crate::mesh::Vec3;
 use rand::Rng;
@@ -103,7 +102,7 @@ impl Updater {
         }
         if self.energy.has_local_terms() {
             // Springs, line tension and particle cores (position-only terms).
-            let d = self.energy.position_delta(m.mesh(), i, &old, &p);
+            let d = self.energy.position_delta_m(m, i, &old, &p);
             if d == f64::INFINITY {
                 return Ok(Outcome::Wall);
             }
@@ -132,14 +131,16 @@ impl Updater {
                 .energy
                 .delta_global(m.totals(), &self.move_preview.delta)
                 + de_ext
-                + self.energy.adhesion_move_delta(m, &self.move_preview);
+                + self.energy.adhesion_move_delta(m, &self.move_preview)
+                + self.energy.species_move_delta(m, &self.move_preview);
             if let Some((k, scheme)) = self.energy.local_scheme() {
                 // An alternative bending scheme: the values of the moved node
                 // and its ring, after minus before.
                 self.set_touched_by_move(m, i);
                 let at = self.move_preview.position();
-                let after = local_bending(m, scheme, &self.touched, Some((i, &at)));
-                de += k * (after - local_bending(m, scheme, &self.touched, None));
+                let e = &self.energy;
+                let after = e.local_bending(m, k, scheme, &self.touched, Some((i, &at)));
+                de += after - e.local_bending(m, k, scheme, &self.touched, None);
             }
             if !self.metropolis(de, 1.0) {
                 return Ok(Outcome::Metropolis);
@@ -151,13 +152,16 @@ impl Updater {
         } else {
             self.set_touched_by_move(m, i);
             let before = self.local_energy(m, i, u)?;
-            let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched);
+            let adhesion_before = self.energy.adhesion_of_nodes(m, &self.touched)
+                + self.energy.species_bending_of_nodes(m, &self.touched);
             let mut undo = std::mem::take(&mut self.undo);
             m.apply_move(i, p, &mut undo);
             let after = self.local_energy(m, i, u);
             let de = self.energy.delta_global(undo.old_totals(), &undo.delta)
                 + de_ext
-                + (self.energy.adhesion_of_nodes(m, &self.touched) - adhesion_before);
+                + (self.energy.adhesion_of_nodes(m, &self.touched)
+                    + self.energy.species_bending_of_nodes(m, &self.touched)
+                    - adhesion_before);
             let after = match after {
                 Ok(a) => a,
                 Err(e) => {

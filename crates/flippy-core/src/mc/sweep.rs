@@ -167,6 +167,9 @@ impl Updater {
     pub fn sweep_with(&mut self, m: &mut Membrane, u: &mut UserRef) -> Result<(), String> {
         self.move_sweep_with(m, u)?;
         self.flip_sweep_with(m, u)?;
+        if !self.species_moves.is_none() {
+            self.species_sweep_with(m, u)?;
+        }
         self.particle_sweep(m);
         if self.params.frame_tension.is_some() {
             self.box_move_with(m, u)?;

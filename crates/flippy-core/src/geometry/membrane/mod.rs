@@ -56,6 +56,8 @@ pub struct Membrane {
     /// Per node, what updates read and write (c0 included, a copy of `c0`).
     cache: Vec<CacheLine>,
     c0: Vec<f64>,
+    /// Per node, its lipid species (empty: no species; see [`super::species`]).
+    pub(super) species: Vec<u8>,
     /// Per node, the corners of its ring slots in ring order.
     corners: CornerSlab,
     pub(super) totals: Totals,
@@ -74,6 +76,7 @@ impl Membrane {
             mesh,
             cache: vec![CacheLine::default(); n],
             c0: vec![0.0; n],
+            species: Vec::new(),
             corners: CornerSlab::default(),
             totals: Totals::default(),
             generation: 0,
@@ -249,6 +252,9 @@ impl Membrane {
         let n = self.mesh.n_nodes();
         self.cache.resize(n, CacheLine::default());
         self.c0.resize(n, 0.0);
+        if !self.species.is_empty() {
+            self.species.resize(n, 0);
+        }
         self.recompute_all();
         r
     }
