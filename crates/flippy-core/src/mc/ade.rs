@@ -81,7 +81,10 @@ impl Updater {
     /// leaves the mesh as it was, though its generation may have moved on).
     #[inline]
     pub(super) fn ade_settle(&mut self, m: &Membrane, out: Outcome) {
-        if let Some(dq) = self.ade.pending.take() {
+        // Test before taking: without ADE `pending` is always None, and the
+        // read-only test spares the hot path a store per attempt.
+        if let Some(dq) = self.ade.pending {
+            self.ade.pending = None;
             if out == Outcome::Accepted {
                 self.ade.q += dq;
             }

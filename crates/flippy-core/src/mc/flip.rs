@@ -97,7 +97,9 @@ impl Updater {
     }
 
     /// Attempt to flip edge i–j with Hastings factor `hastings` (1 when the
-    /// proposal is symmetric).
+    /// proposal is symmetric). Inlined into its one caller, so a scene
+    /// without ADE pays no extra call frame for the wrapper.
+    #[inline(always)]
     fn try_flip_inner(
         &mut self,
         m: &mut Membrane,

@@ -77,6 +77,8 @@ impl Updater {
         Ok(out)
     }
 
+    // Inlined into its one caller (no extra frame when ADE is off).
+    #[inline(always)]
     fn try_move_inner(
         &mut self,
         m: &mut Membrane,
