@@ -123,7 +123,7 @@ pub struct SwapRecord {
 /// checkpoint must carry to continue bit for bit.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LadderState {
-    /// at[r] = the walker at rung r.
+    /// `at[r]` = the walker at rung r.
     pub at: Vec<usize>,
     /// The swap decisions' stream.
     pub rng: Xoshiro256PlusPlus,
@@ -371,7 +371,7 @@ impl Ladder {
         Ok(e)
     }
 
-    /// The energy of every rung on the configuration at it, E_r(x_{at[r]}).
+    /// The energy of every rung on the configuration at it, `E_r(x_{at[r]})`.
     pub fn rung_energies(&mut self) -> Result<Vec<f64>, String> {
         (0..self.len())
             .map(|r| self.energy_of(r, self.book.at[r]))
