@@ -37,7 +37,7 @@ report(#{ energy: mc.energy, v: mesh.reduced_volume, e: mc.trace_column("energy"
 "#;
 
 /// `flippy ensemble script.rhai ARGS` run in `dir`.
-fn ensemble(dir: &Path, args: &[&str]) -> Output {
+pub(crate) fn ensemble(dir: &Path, args: &[&str]) -> Output {
     flippy()
         .current_dir(dir)
         .args(["ensemble", "script.rhai"])
@@ -47,7 +47,8 @@ fn ensemble(dir: &Path, args: &[&str]) -> Output {
         .unwrap()
 }
 
-fn text(o: &Output) -> String {
+/// A child's stdout and stderr, for assertion messages.
+pub(crate) fn text(o: &Output) -> String {
     format!(
         "{}{}",
         String::from_utf8_lossy(&o.stdout),

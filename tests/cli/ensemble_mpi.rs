@@ -12,7 +12,10 @@
 
 use crate::common;
 
-use common::{flippy, scratch_dir, write_script, Scratch};
+use common::{scratch_dir, write_script, Scratch};
+// The same ensemble on threads (no MPI launcher: one process) is the
+// thread tests' own runner.
+use crate::ensemble::{ensemble as thread_ensemble, text};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -70,25 +73,6 @@ fn mpi_ensemble(np: usize, dir: &Path, args: &[&str]) -> Output {
         .args(args)
         .output()
         .unwrap_or_else(|e| panic!("cannot start mpirun (install Open MPI: openmpi-bin): {e}"))
-}
-
-/// The same ensemble on threads (no MPI launcher: one process).
-fn thread_ensemble(dir: &Path, args: &[&str]) -> Output {
-    flippy()
-        .current_dir(dir)
-        .args(["ensemble", "script.rhai"])
-        .args(args)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 fn json(path: &Path) -> serde_json::Value {
